@@ -1,0 +1,1 @@
+"""Small compiled numerical helpers shared by the physics kernels (root finding)."""

@@ -1,0 +1,362 @@
+"""Friction laws μ(I) and the integrals of them that the characteristic method needs.
+
+The method of de Ryck et al. (Sect. 4.1) rescales lengths so that the inertial
+number depends on the reduced depth only, ``I = I_ref / sqrt(Y)``; every law is
+therefore used as a function of ``Y``.  The solvers need three functions of ``Y``:
+
+* ``mu(Y)``            the friction coefficient, Eq. 31 for the Jop law;
+* ``Ymu_Y(Y)``         ``Y dμ/dY = -I dμ/dI / 2`` (finite at ``Y = 0`` for the Jop law);
+* ``J(Y)``             ``∫_0^Y Ŷ² dμ/dŶ dŶ``, the integral in Eq. 26 and Eq. 28.
+
+Built-in laws are *data*: a float64 array ``p`` whose first entry is a kind code,
+so that one compiled specialisation of every kernel serves all built-in laws and
+a whole parameter sweep.  A user law is supplied as two compiled functions
+``mu(I, params)`` and ``dmu_dI(I, params)``; ``J`` then comes from a compiled
+adaptive Gauss–Kronrod quadrature (see :class:`CustomLaw`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import njit
+
+KIND_JOP = 0.0
+KIND_LINEAR = 1.0
+
+#: Below this value of u = sqrt(Y) the Jop integral is summed as a series: the
+#: closed form loses ~5 eps / u**4 to cancellation (1.4e-13 relative at u = 0.3).
+JOP_SERIES_U = 0.5
+#: Relative truncation of the series.
+SERIES_RTOL = 1e-17
+
+# ---------------------------------------------------------------------------
+# Built-in laws: p = [kind, ...]
+#   Jop (Eq. 31):   p = [0, mu_s, mu_2, I0]      mu(I) = mu_s + (mu_2 - mu_s) / (I0 / I + 1)
+#   linear:         p = [1, mu_s, b,    I_ref]   mu(I) = mu_s + b I
+# The reduced depth uses I = I_ref / sqrt(Y) with I_ref = I0 for the Jop law, so
+# that mu(Y) = mu_s + (mu_2 - mu_s) / (sqrt(Y) + 1) exactly as Eq. 31 prints it.
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def jop_G(u):
+    """``G(u) = ∫_0^u t⁴ / (1 + t)² dt`` without cancellation.
+
+    Closed form ``u³/3 - u² + 3u + u/(1+u) - 4 log(1+u)`` for ``u >= JOP_SERIES_U``;
+    below, the series ``Σ (-1)^n (n+1) u^(n+5) / (n+5)``.
+    """
+    if u >= JOP_SERIES_U:
+        return u * u * u / 3.0 - u * u + 3.0 * u + u / (1.0 + u) - 4.0 * math.log1p(u)
+    u5 = u * u * u * u * u
+    total = 0.0
+    power = 1.0
+    n = 0
+    while True:
+        term = (n + 1) * power / (n + 5)
+        if n % 2 == 0:
+            total += term
+        else:
+            total -= term
+        if term <= SERIES_RTOL * total or n > 400:
+            break
+        power *= u
+        n += 1
+    return u5 * total
+
+
+@njit(cache=True)
+def builtin_mu(Y, p):
+    """μ(Y) of a built-in law (Eq. 31 for the Jop law)."""
+    if p[0] == KIND_JOP:
+        return p[1] + (p[2] - p[1]) / (math.sqrt(Y) + 1.0)
+    return p[1] + p[2] * p[3] / math.sqrt(Y)
+
+
+@njit(cache=True)
+def builtin_Ymu_Y(Y, p):
+    """``Y dμ/dY = -(I dμ/dI) / 2`` of a built-in law."""
+    r = math.sqrt(Y)
+    if p[0] == KIND_JOP:
+        return -0.5 * (p[2] - p[1]) * r / ((r + 1.0) * (r + 1.0))
+    return -0.5 * p[2] * p[3] / r
+
+
+@njit(cache=True)
+def builtin_J(Y, p):
+    """``J(Y) = ∫_0^Y Ŷ² dμ/dŶ dŶ`` (Eq. 26) of a built-in law, in closed form."""
+    if p[0] == KIND_JOP:
+        return -(p[2] - p[1]) * jop_G(math.sqrt(Y))
+    return -p[2] * p[3] * Y * math.sqrt(Y) / 3.0
+
+
+@njit(cache=True)
+def builtin_mu_surface(p):
+    """μ at the free surface, ``Y -> 0`` (``I -> ∞``): μ2 for Jop, +inf for linear."""
+    if p[0] == KIND_JOP:
+        return p[2]
+    return math.inf
+
+
+# ---------------------------------------------------------------------------
+# Compiled adaptive Gauss–Kronrod (7, 15) quadrature, for laws without a closed
+# form of J.  Fixed-size interval stack: no allocation inside the loop.
+# ---------------------------------------------------------------------------
+
+_GK_X = np.array([
+    0.991455371120812639206854697526329, 0.949107912342758524526189684047851,
+    0.864864423359769072789712788640926, 0.741531185599394439863864773280788,
+    0.586087235467691130294144845693013, 0.405845151377397166906606412076961,
+    0.207784955007898467600689403773245, 0.000000000000000000000000000000000,
+])
+_GK_WK = np.array([
+    0.022935322010529224963732008058970, 0.063092092629978553290700663189204,
+    0.104790010322250183839876322541518, 0.140653259715525918745189590510238,
+    0.169004726639267902826583426598550, 0.190350578064785409913256402421014,
+    0.204432940075298892414161999234649, 0.209482141084727828012999174891714,
+])
+_GK_WG = np.array([
+    0.129484966168869693270611432679082, 0.279705391489276667901467771423780,
+    0.381830050505118944950369775488975, 0.417959183673469387755102040816327,
+])
+GK_MAX_INTERVALS = 200
+
+
+def make_quadrature(integrand):
+    """Build an njit adaptive Gauss–Kronrod 7-15 integrator of ``integrand(x, p)``.
+
+    Returns ``quad(a, b, p, rtol, atol) -> (value, error_estimate, status)``;
+    status 0 converged, 1 the interval budget ``GK_MAX_INTERVALS`` ran out
+    (the best estimate is still returned).
+    """
+    xk = _GK_X
+    wk = _GK_WK
+    wg = _GK_WG
+    cap = GK_MAX_INTERVALS
+
+    @njit(cache=False)
+    def _gk15(a, b, p):
+        c = 0.5 * (a + b)
+        r = 0.5 * (b - a)
+        fc = integrand(c, p)
+        res_k = fc * wk[7]
+        res_g = fc * wg[3]
+        for j in range(7):
+            dx = r * xk[j]
+            f1 = integrand(c - dx, p)
+            f2 = integrand(c + dx, p)
+            res_k += wk[j] * (f1 + f2)
+            if j % 2 == 1:
+                res_g += wg[j // 2] * (f1 + f2)
+        return res_k * r, abs((res_k - res_g) * r)
+
+    @njit(cache=False)
+    def quad(a, b, p, rtol, atol):
+        lo = np.empty(cap)
+        hi = np.empty(cap)
+        val = np.empty(cap)
+        err = np.empty(cap)
+        v, e = _gk15(a, b, p)
+        lo[0] = a
+        hi[0] = b
+        val[0] = v
+        err[0] = e
+        m = 1
+        total = v
+        total_err = e
+        while total_err > max(atol, rtol * abs(total)):
+            if m >= cap:
+                return total, total_err, 1
+            # bisect the interval with the largest error
+            k = 0
+            for i in range(1, m):
+                if err[i] > err[k]:
+                    k = i
+            mid = 0.5 * (lo[k] + hi[k])
+            v1, e1 = _gk15(lo[k], mid, p)
+            v2, e2 = _gk15(mid, hi[k], p)
+            lo[m] = mid
+            hi[m] = hi[k]
+            val[m] = v2
+            err[m] = e2
+            hi[k] = mid
+            val[k] = v1
+            err[k] = e1
+            m += 1
+            total = 0.0
+            total_err = 0.0
+            for i in range(m):
+                total += val[i]
+                total_err += err[i]
+        return total, total_err, 0
+
+    return quad
+
+
+# ---------------------------------------------------------------------------
+# Python layer: law objects (validation, defaults, parameter arrays)
+# ---------------------------------------------------------------------------
+
+
+def _check_number(name, value, *, positive=False, nonneg=False):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if positive and x <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {x!r}")
+    if nonneg and x < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {x!r}")
+    return x
+
+
+class Law:
+    """Base class of friction laws μ(I).
+
+    Attributes
+    ----------
+    params : ndarray
+        The compiled parameter array passed to the kernels.
+    I_ref : float
+        The constant ``I_o`` of the paper's scaling ``λ = φ² d² / (I_o² g cos θ)``
+        (Sect. 4.1), so that ``I = I_ref / sqrt(Y)``.
+    tan_range : (float, float)
+        Open interval of ``tan θ`` in which a steady flow exists:
+        ``(μ(I = 0), μ(I -> ∞))``.
+    """
+
+    params: np.ndarray
+    I_ref: float
+    tan_range: tuple
+    kernels = None  # set by physics for custom laws
+
+    def mu_of_I(self, I):
+        raise NotImplementedError
+
+    def __repr__(self):
+        return f"{type(self).__name__}({', '.join(f'{k}={v!r}' for k, v in self._fields().items())})"
+
+    def _fields(self):
+        return {}
+
+
+class JopLaw(Law):
+    """Jop, Forterre & Pouliquen law ``μ(I) = μs + (μ2 - μs) / (I0 / I + 1)`` (Eq. 31).
+
+    Parameters
+    ----------
+    mu_s, mu_2 : float
+        Static and limiting friction coefficients, ``0 <= mu_s < mu_2``.
+        Defaults 0.38 and 0.64 (the paper's values).
+    I0 : float
+        Inertial number scale, default 0.28.
+    """
+
+    def __init__(self, mu_s=0.38, mu_2=0.64, I0=0.28):
+        self.mu_s = _check_number("mu_s", mu_s, nonneg=True)
+        self.mu_2 = _check_number("mu_2", mu_2, positive=True)
+        self.I0 = _check_number("I0", I0, positive=True)
+        if self.mu_2 <= self.mu_s:
+            raise ValueError(f"mu_2 must be > mu_s, got mu_s={self.mu_s!r}, mu_2={self.mu_2!r}")
+        self.params = np.array([KIND_JOP, self.mu_s, self.mu_2, self.I0])
+        self.I_ref = self.I0
+        self.tan_range = (self.mu_s, self.mu_2)
+
+    def mu_of_I(self, I):
+        I = np.asarray(I, dtype=float)
+        return self.mu_s + (self.mu_2 - self.mu_s) * I / (self.I0 + I)
+
+    def _fields(self):
+        return {"mu_s": self.mu_s, "mu_2": self.mu_2, "I0": self.I0}
+
+
+class LinearLaw(Law):
+    """Linear law ``μ(I) = μs + b I`` (no upper bound: any ``tan θ > μs`` flows).
+
+    Parameters
+    ----------
+    mu_s : float
+        Static friction, ``>= 0``.
+    b : float
+        Slope, ``> 0``.
+    I_ref : float
+        Scaling constant ``I_o`` of Sect. 4.1 (arbitrary; results do not depend on it).
+    """
+
+    def __init__(self, mu_s=0.38, b=1.0, I_ref=1.0):
+        self.mu_s = _check_number("mu_s", mu_s, nonneg=True)
+        self.b = _check_number("b", b, positive=True)
+        self.I_ref = _check_number("I_ref", I_ref, positive=True)
+        self.params = np.array([KIND_LINEAR, self.mu_s, self.b, self.I_ref])
+        self.tan_range = (self.mu_s, math.inf)
+
+    def mu_of_I(self, I):
+        return self.mu_s + self.b * np.asarray(I, dtype=float)
+
+    def _fields(self):
+        return {"mu_s": self.mu_s, "b": self.b, "I_ref": self.I_ref}
+
+
+class CustomLaw(Law):
+    """A user-supplied monotone law, given as compiled functions.
+
+    Parameters
+    ----------
+    mu : numba.njit function ``mu(I, params) -> float``
+    dmu_dI : numba.njit function ``dmu_dI(I, params) -> float``, ``> 0``
+    params : array_like of float
+        Parameters passed to both functions.
+    I_ref : float
+        Scaling constant ``I_o`` (Sect. 4.1).
+    mu_inf : float, optional
+        ``μ(I -> ∞)``; by default ``mu(1e300, params)``.  May be ``inf``.
+
+    Notes
+    -----
+    ``J(Y)`` is evaluated by compiled adaptive Gauss–Kronrod quadrature of
+    ``-∫_0^sqrt(Y) u³ I μ'(I) du`` with ``I = I_ref / u``.  The kernels for a custom
+    law are compiled on first use in each process (numba cannot cache code that
+    calls a function object supplied at run time).
+    """
+
+    def __init__(self, mu, dmu_dI, params=(), I_ref=1.0, mu_inf=None):
+        if not isinstance(mu, numba.core.registry.CPUDispatcher) or not isinstance(
+            dmu_dI, numba.core.registry.CPUDispatcher
+        ):
+            raise TypeError("mu and dmu_dI must be numba.njit functions f(I, params)")
+        self.mu = mu
+        self.dmu_dI = dmu_dI
+        self.params = np.ascontiguousarray(params, dtype=float).ravel()
+        if not np.all(np.isfinite(self.params)):
+            raise ValueError("params must be finite")
+        self.I_ref = _check_number("I_ref", I_ref, positive=True)
+        try:
+            mu0 = float(mu(0.0, self.params))
+            d1 = float(dmu_dI(1.0, self.params))
+            mu_big = float(mu(1e300, self.params)) if mu_inf is None else float(mu_inf)
+        except Exception as exc:  # numba typing errors and the like
+            raise TypeError(f"the law functions cannot be called as f(I, params): {exc}") from exc
+        if not math.isfinite(mu0) or not d1 > 0.0:
+            raise ValueError("a custom law must have a finite mu(0) and dmu_dI > 0")
+        if not mu_big > mu0:
+            raise ValueError("a custom law must be increasing: mu(inf) > mu(0)")
+        self.tan_range = (mu0, mu_big)
+
+    def mu_of_I(self, I):
+        return np.vectorize(lambda x: self.mu(float(x), self.params))(I)
+
+
+def law_from_options(mu_s=None, mu_2=None, I0=None):
+    """The Jop law with the paper's defaults for any option left as None."""
+    kw = {}
+    if mu_s is not None:
+        kw["mu_s"] = mu_s
+    if mu_2 is not None:
+        kw["mu_2"] = mu_2
+    if I0 is not None:
+        kw["I0"] = I0
+    return JopLaw(**kw)
