@@ -23,6 +23,8 @@ import numba
 import numpy as np
 from numba import njit
 
+from ._validate import check_number
+
 KIND_JOP = 0.0
 KIND_LINEAR = 1.0
 
@@ -200,20 +202,6 @@ def make_quadrature(integrand):
 # ---------------------------------------------------------------------------
 
 
-def _check_number(name, value, *, positive=False, nonneg=False):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and x <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {x!r}")
-    if nonneg and x < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {x!r}")
-    return x
-
-
 class Law:
     """Base class of friction laws μ(I).
 
@@ -257,9 +245,9 @@ class JopLaw(Law):
     """
 
     def __init__(self, mu_s=0.38, mu_2=0.64, I0=0.28):
-        self.mu_s = _check_number("mu_s", mu_s, nonneg=True)
-        self.mu_2 = _check_number("mu_2", mu_2, positive=True)
-        self.I0 = _check_number("I0", I0, positive=True)
+        self.mu_s = check_number("mu_s", mu_s, nonneg=True)
+        self.mu_2 = check_number("mu_2", mu_2, positive=True)
+        self.I0 = check_number("I0", I0, positive=True)
         if self.mu_2 <= self.mu_s:
             raise ValueError(f"mu_2 must be > mu_s, got mu_s={self.mu_s!r}, mu_2={self.mu_2!r}")
         self.params = np.array([KIND_JOP, self.mu_s, self.mu_2, self.I0])
@@ -288,9 +276,9 @@ class LinearLaw(Law):
     """
 
     def __init__(self, mu_s=0.38, b=1.0, I_ref=1.0):
-        self.mu_s = _check_number("mu_s", mu_s, nonneg=True)
-        self.b = _check_number("b", b, positive=True)
-        self.I_ref = _check_number("I_ref", I_ref, positive=True)
+        self.mu_s = check_number("mu_s", mu_s, nonneg=True)
+        self.b = check_number("b", b, positive=True)
+        self.I_ref = check_number("I_ref", I_ref, positive=True)
         self.params = np.array([KIND_LINEAR, self.mu_s, self.b, self.I_ref])
         self.tan_range = (self.mu_s, math.inf)
 
@@ -333,7 +321,7 @@ class CustomLaw(Law):
         self.params = np.ascontiguousarray(params, dtype=float).ravel()
         if not np.all(np.isfinite(self.params)):
             raise ValueError("params must be finite")
-        self.I_ref = _check_number("I_ref", I_ref, positive=True)
+        self.I_ref = check_number("I_ref", I_ref, positive=True)
         try:
             mu0 = float(mu(0.0, self.params))
             d1 = float(dmu_dI(1.0, self.params))

@@ -1,0 +1,211 @@
+"""Physics API: SI units, defaults, validation and result objects.
+
+The compiled kernels (``granflow_fast.physics``) work in the paper's dimensionless
+variables; this layer converts, validates and checks invariants before returning.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import results as res
+from ._validate import check_number, check_rtol
+from .physics import characteristics as ch
+from .physics import constant_friction as cf
+from .rheology import CustomLaw, JopLaw, Law
+
+#: Default relative tolerance of the physics solves: every scalar is then within
+#: 1e-8 relative of the high-precision computation (tests/test_bagnold.py).
+DEFAULT_RTOL = 1e-10
+#: Points of the returned centre-line profile.
+N_PROFILE = 201
+
+_WALLS = ("rough", "no-slip")
+
+
+# ----------------------------------------------------------------------------- Sect. 3
+
+
+def lambda_eq14(R):
+    """Eq. 14: ``Λ = (1 + R) / (1 + arccos(-1/R) / k)``, ``k = sqrt(R² - 1)``.
+
+    ``k`` is formed as ``sqrt((R - 1)(R + 1))`` so that ``R -> 1+`` keeps full precision.
+    Returns NaN for ``R <= 1``.
+    """
+    R = float(R)
+    if not R > 1.0:
+        return math.nan
+    k = math.sqrt((R - 1.0) * (R + 1.0))
+    return (1.0 + R) / (1.0 + math.acos(-1.0 / R) / k)
+
+
+def solve_deadzone(R=None, *, theta_deg=None, mu=None, rtol=DEFAULT_RTOL):
+    """Constant-friction dead zone by tracing Eqs. 10–11 (Sect. 3).
+
+    Give either ``R = tan θ / μ`` or both ``theta_deg`` and ``mu``.
+
+    Returns
+    -------
+    DeadZoneResult
+        ``status == "no_steady_flow"`` for ``R <= 1`` (the line bends down and meets the
+        wall without becoming tangent).
+    """
+    rtol = check_rtol(rtol)
+    if R is None:
+        if theta_deg is None or mu is None:
+            raise ValueError("give R, or both theta_deg and mu")
+        theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+        mu = check_number("mu", mu, positive=True)
+        R = math.tan(math.radians(theta_deg)) / mu
+    else:
+        if theta_deg is not None or mu is not None:
+            raise ValueError("give R, or theta_deg and mu, not both")
+        R = check_number("R", R, positive=True)
+    st, X_t, Y_t, s_t, nfev = cf.trace_deadzone(R, rtol)
+    nan = math.nan
+    if st == cf.NO_STEADY_FLOW:
+        return res.DeadZoneResult(
+            res.NO_STEADY_FLOW,
+            f"R = {R:.6g} <= 1: the iso-velocity line bends downwards and never meets the wall "
+            "tangentially; no steady flow (Sect. 3)",
+            R, nan, nan, nan, nan, nan, nan, int(nfev), rtol, theta_deg, mu)
+    if st != cf.OK:
+        return res.DeadZoneResult(
+            res.FAILED, f"the trace of Eqs. 10-11 failed (kernel status {st})",
+            R, nan, lambda_eq14(R), nan, nan, nan, nan, int(nfev), rtol, theta_deg, mu)
+    Lam = 1.0 / X_t
+    # invariant: the tangency point is where Eq. 35 gives dX/ds = 0, i.e. Y_t = 1 - 1/R
+    if not abs(Y_t - (1.0 - 1.0 / R)) <= 1e3 * rtol * max(1.0, abs(Y_t)) + 1e-13:
+        return res.DeadZoneResult(
+            res.FAILED, f"invariant violated: Y_t = {Y_t!r} but 1 - 1/R = {1 - 1 / R!r}",
+            R, nan, lambda_eq14(R), X_t, Y_t, nan, s_t, int(nfev), rtol, theta_deg, mu)
+    return res.DeadZoneResult(
+        res.OK, "ok", R, Lam, lambda_eq14(R), X_t, Y_t, Lam * Y_t, s_t, int(nfev), rtol,
+        theta_deg, mu)
+
+
+# ---------------------------------------------------------------------- Sect. 4
+
+
+def _kernels_for(law):
+    """The compiled kernel set of a law (built once per custom law)."""
+    if isinstance(law, CustomLaw):
+        if law.kernels is None:
+            from .physics.custom import make_custom_kernels
+
+            law.kernels = make_custom_kernels(law)
+        return law.kernels, False
+    return ch.BUILTIN, True
+
+
+def _resolve_law(law):
+    if law is None:
+        return JopLaw()
+    if not isinstance(law, Law):
+        raise TypeError("law must be a granflow_fast.rheology.Law (JopLaw, LinearLaw, CustomLaw)")
+    return law
+
+
+def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None,
+                  wall="rough", rtol=DEFAULT_RTOL):
+    """Steady flow down a channel of half-width ``a`` (de Ryck et al., Sect. 4.2).
+
+    Parameters
+    ----------
+    theta_deg : float
+        Slope of the incline in degrees.
+    half_width : float
+        Channel half-width a [m] (the channel is 2a wide).
+    diameter : float
+        Grain diameter d [m].
+    g : float
+        Gravity [m/s²].
+    law : Law, optional
+        Friction law; default the Jop law of Eq. 31 with μs = 0.38, μ2 = 0.64, I0 = 0.28.
+    wall : {"rough", "no-slip"}
+        ``"no-slip"``: the Bagnold zone only, with a no-slip wall (Sect. 4.2.1, App. B).
+        ``"rough"``: with the wall-slip matching zone (Sect. 4.2.2).
+    rtol : float
+        Relative tolerance of the traces and root finders.
+
+    Returns
+    -------
+    ChannelResult
+        With ``status == "no_steady_flow"`` when ``tan θ`` is outside the law's range
+        ``(μ(I=0), μ(I->∞))``.
+
+    Notes
+    -----
+    No-slip scalars: the fixed point ``H*`` (``B*(H*) = 1/2``, corrected Eq. 28),
+    ``psi_star = -ln(H*)/2`` (Eq. 30), ``h_bagnold = a H*/X_s`` where ``X_s`` is where the
+    Bagnold line meets the surface, ``L_theta`` (App. B), ``surface_slope`` (Eq. 33),
+    ``v_max`` (Eq. 37 at h = 0), ``q_paper`` (Eq. 39) and ``q``, the exact integral of
+    ``w(x, y)`` over the Bagnold zone (docs/paper-notes.md §6).
+    """
+    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+    a = check_number("half_width", half_width, positive=True)
+    d = check_number("diameter", diameter, positive=True)
+    g = check_number("g", g, positive=True)
+    rtol = check_rtol(rtol)
+    law = _resolve_law(law)
+    if wall not in _WALLS:
+        raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
+    if wall == "rough":
+        raise NotImplementedError(
+            "wall='rough' (the wall-slip matching zone, Sect. 4.2.2) is not implemented yet; "
+            "use wall='no-slip'")
+    tan_theta = math.tan(math.radians(theta_deg))
+    K, builtin = _kernels_for(law)
+    p = law.params
+    nan = math.nan
+    common = dict(wall=wall, theta_deg=theta_deg, tan_theta=tan_theta, half_width=a,
+                  diameter=d, g=g, rtol=rtol, law=law)
+    lo, hi = law.tan_range
+    if not lo < tan_theta < hi:
+        return res.ChannelResult(
+            status=res.NO_STEADY_FLOW,
+            message=(f"tan(theta) = {tan_theta:.6g} is outside ({lo:.6g}, {hi:.6g}): "
+                     "no steady flow (Sect. 4.2)"),
+            H_star=nan, psi_star=nan, B_max_at_H_star=nan, h_bagnold=nan, h_bagnold_over_a=nan,
+            L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=0, **common)
+    if builtin:
+        out = ch.builtin_solve_noslip(tan_theta, p, rtol)
+    else:
+        out = K.solve_noslip(tan_theta, p, rtol, K.workspaces())
+    st, H, Bm, xi_s, ell, area, nfev = out
+    if st != ch.OK:
+        status = res.NO_STEADY_FLOW if st == ch.NO_STEADY_FLOW else res.FAILED
+        msg = {ch.NO_STEADY_FLOW: "no fixed point B*(H) = 1/2 exists: no steady flow",
+               ch.ROOT_FAILED: "the root finder for H* (B* = 1/2) did not converge",
+               ch.TRACE_FAILED: "the trace of the Bagnold iso-velocity line failed"}.get(
+                   st, f"kernel status {st}")
+        return res.ChannelResult(
+            status=status, message=msg, H_star=H, psi_star=nan, B_max_at_H_star=nan,
+            h_bagnold=nan, h_bagnold_over_a=nan, L_theta=nan, surface_slope=nan, v_max=nan,
+            q=nan, q_paper=nan, nfev=int(nfev), **common)
+    L_theta = ell / xi_s
+    # invariant: the half line is longer than its chord from (0, H) to (X_s, 0)
+    chord = math.hypot(xi_s, 1.0)
+    if not ell >= chord * (1.0 - 1e3 * rtol):
+        return res.ChannelResult(
+            status=res.FAILED, message=f"invariant violated: arc {ell!r} < chord {chord!r}",
+            H_star=H, psi_star=nan, B_max_at_H_star=Bm, h_bagnold=nan, h_bagnold_over_a=nan,
+            L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=int(nfev),
+            **common)
+    hb_over_a = 1.0 / xi_s
+    h_b = a * hb_over_a
+    mu0 = float(K.mu_surface(p))
+    slope = -math.sqrt((mu0 / tan_theta) ** 2 - 1.0) if math.isfinite(mu0) else -math.inf
+    C = law.I_ref / d * math.sqrt(g * math.cos(math.radians(theta_deg)) / H)
+    v_max = 2.0 / 3.0 * C * h_b**1.5
+    q_paper = C * L_theta * h_b**2.5 / 7.0
+    q = q_paper * 2.0 * area / (xi_s * L_theta)
+    hs = np.linspace(0.0, h_b, N_PROFILE)
+    ws = 2.0 / 3.0 * C * (h_b**1.5 - hs**1.5)
+    return res.ChannelResult(
+        status=res.OK, message="ok", H_star=H, psi_star=-0.5 * math.log(H), B_max_at_H_star=Bm,
+        h_bagnold=h_b, h_bagnold_over_a=hb_over_a, L_theta=L_theta, surface_slope=slope,
+        v_max=v_max, q=q, q_paper=q_paper, nfev=int(nfev), profile_h=hs, profile_w=ws,
+        **common)

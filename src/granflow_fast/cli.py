@@ -1,0 +1,184 @@
+"""Command-line front end: ``granflow deadzone | solve | phase``.
+
+Every command prints a readable summary, or one JSON object with ``--json``.
+Invalid input exits with status 2 and a one-line message on stderr; nothing is
+written before the input has been validated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(2)
+
+
+def _finite_float(text):
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"must be finite: {text!r}")
+    return x
+
+
+def _positive_float(text):
+    x = _finite_float(text)
+    if x <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0: {text!r}")
+    return x
+
+
+def _fail(message):
+    sys.stderr.write(f"granflow: error: {message}\n")
+    return 2
+
+
+def _emit(result, as_json, lines):
+    if as_json:
+        print(json.dumps(result.to_dict(), allow_nan=False))
+    else:
+        print("\n".join(lines))
+
+
+def _fmt(x, spec=".10g"):
+    return "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
+
+
+# ------------------------------------------------------------------ deadzone
+
+
+def _cmd_deadzone(ns):
+    from . import api
+
+    if ns.R is not None and (ns.theta is not None or ns.mu is not None):
+        return _fail("give --R, or --theta and --mu, not both")
+    if ns.R is None and (ns.theta is None or ns.mu is None):
+        if ns.theta is None and ns.mu is None:
+            ns.R = 1.09  # the paper's Fig. 3
+        else:
+            return _fail("--theta and --mu go together")
+    try:
+        if ns.R is not None:
+            r = api.solve_deadzone(ns.R, rtol=ns.rtol)
+        else:
+            r = api.solve_deadzone(theta_deg=ns.theta, mu=ns.mu, rtol=ns.rtol)
+    except ValueError as exc:
+        return _fail(str(exc))
+    lines = [f"constant friction dead zone (de Ryck et al., Sect. 3), R = tan(theta)/mu = {r.R:.10g}",
+             f"status: {r.status}"]
+    if r.success:
+        lines += [
+            f"Lambda (traced, Eqs 10-11)        = {_fmt(r.Lambda)}",
+            f"Lambda (Eq. 14)                   = {_fmt(r.Lambda_eq14)}",
+            f"wall tangency depth / a           = {_fmt(r.wall_tangency_depth_over_a)}"
+            "   (= Lambda (1 - 1/R); the paper prints 1 - 1/R)",
+            f"tangency point (X_t, Y_t) = x/h, y/h = ({_fmt(r.X_t)}, {_fmt(r.Y_t)})",
+            f"rtol = {r.rtol:g}, nfev = {r.nfev}",
+        ]
+    else:
+        lines.append(r.message)
+    if ns.plot:
+        from . import plotting
+
+        try:
+            plotting.plot_deadzone(r, ns.plot)
+        except OSError as exc:
+            return _fail(f"cannot write {ns.plot}: {exc}")
+        lines.append(f"plot written to {ns.plot}")
+    _emit(r, ns.json, lines)
+    return 0
+
+
+# ------------------------------------------------------------------ solve
+
+
+def _law_from_ns(ns):
+    from .rheology import JopLaw
+
+    return JopLaw(
+        mu_s=0.38 if ns.mu_s is None else ns.mu_s,
+        mu_2=0.64 if ns.mu_2 is None else ns.mu_2,
+        I0=0.28 if ns.i0 is None else ns.i0,
+    )
+
+
+def _cmd_solve(ns):
+    from . import api
+
+    try:
+        law = _law_from_ns(ns)
+        r = api.solve_channel(ns.theta, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
+                              law=law, wall=ns.wall, rtol=ns.rtol)
+    except ValueError as exc:
+        return _fail(str(exc))
+    except NotImplementedError as exc:
+        return _fail(str(exc))
+    lines = [f"granular channel flow, theta = {r.theta_deg:g} deg, wall = {r.wall}, law = {law!r}",
+             f"status: {r.status}"]
+    if r.success:
+        lines += [
+            f"H* (B* = 1/2, Eq. 28)          = {_fmt(r.H_star)}",
+            f"psi* = -ln(H*)/2 (Eq. 30)      = {_fmt(r.psi_star)}",
+            f"B_max(H*) (Eq. 25)             = {_fmt(r.B_max_at_H_star)}",
+            f"h_Bagnold                      = {_fmt(r.h_bagnold)} m   (h_Bagnold/a = {_fmt(r.h_bagnold_over_a)})",
+            f"L_theta (App. B)               = {_fmt(r.L_theta)}",
+            f"surface slope dY/dX (Eq. 33)   = {_fmt(r.surface_slope)}",
+            f"V_max (Eq. 37)                 = {_fmt(r.v_max)} m/s",
+            f"q (exact integral of w)        = {_fmt(r.q)} m^2/s per unit width 2a",
+            f"q_paper (Eq. 39)               = {_fmt(r.q_paper)} m^2/s",
+            f"a = {r.half_width:g} m, d = {r.diameter:g} m, g = {r.g:g} m/s^2, rtol = {r.rtol:g}",
+        ]
+    else:
+        lines.append(r.message)
+    _emit(r, ns.json, lines)
+    return 0
+
+
+# ------------------------------------------------------------------ parser
+
+
+def build_parser():
+    p = _Parser(prog="granflow", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    d = sub.add_parser("deadzone", help="constant-friction dead zone (Sect. 3)")
+    d.add_argument("--R", type=_positive_float, default=None, help="tan(theta)/mu (default 1.09)")
+    d.add_argument("--theta", type=_finite_float, default=None, help="slope in degrees")
+    d.add_argument("--mu", type=_positive_float, default=None, help="friction coefficient")
+    d.add_argument("--rtol", type=_positive_float, default=1e-10)
+    d.add_argument("--json", action="store_true", help="print one JSON object")
+    d.add_argument("--plot", metavar="FILE", help="draw Figs 2-3 into FILE")
+    d.set_defaults(func=_cmd_deadzone)
+
+    s = sub.add_parser("solve", help="steady channel flow (Sect. 4)")
+    s.add_argument("--theta", type=_finite_float, default=22.6, help="slope in degrees (default 22.6)")
+    s.add_argument("--wall", choices=["rough", "no-slip"], default="no-slip")
+    s.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
+    s.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
+    s.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
+    s.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
+    s.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
+    s.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
+    s.add_argument("--rtol", type=_positive_float, default=1e-10)
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=_cmd_solve)
+    return p
+
+
+def main(argv=None):
+    ns = build_parser().parse_args(argv)
+    return ns.func(ns)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,327 @@
+"""Compiled kernels of the μ(I) characteristic method (de Ryck et al., Sect. 4.1).
+
+Everything here is dimensionless and works on plain floats and arrays.  The
+kernels are built by :func:`make_kernels` from three compiled law functions of
+the reduced depth ``Y`` (see :mod:`granflow_fast.rheology`), because numba
+cannot cache a kernel that receives a function as an argument.  The built-in
+laws share one instance, :data:`BUILTIN`, whose entry points are wrapped in
+module-level cached functions at the bottom of this file.
+
+Conventions
+-----------
+An iso-velocity line starts on the axis at ``(X, Y) = (0, H)`` with ``α = 0``.
+Internally lengths are divided by ``H``: ``ξ = X/H``, ``η = Y/H``, so that
+tolerances mean the same thing whether ``H* ~ 1e6`` (``tan θ -> μs``) or
+``H* -> 0`` (``tan θ -> μ2``).
+
+The trace has two phases (see ``docs/stability.md``):
+
+1. Eqs. 22–24 in the parameter ``s`` from the axis until ``α = π/2`` (wall
+   tangency) or ``η = eta_switch``.  Near the start the first integral is
+   singular (``dY/ds = 0``) but Eqs. 22–24 are regular.
+2. Below ``η = eta_switch``, the first integral (Eqs. 26–27) replaces the
+   α-equation, with ``u = sqrt(η)`` as the independent variable:
+   ``dξ/du = -2u f / sqrt(g² - f²)``, ``f = F/H``, ``g = μ(Y) η``.  Integrating
+   Eq. 24 forward instead amplifies an error δ in the first integral like
+   ``δ / Y`` and turns the line back at ``Y ~ δ / μ(0)``; the first integral has
+   no such instability and reaches the surface exactly.
+
+``F(Y) = F(0) + Y tan θ + (2B/H) J(Y)`` with ``F(0)/H = c0``; for a line that
+reaches the free surface (``B = B*(H)``) ``c0 = 0`` exactly, which removes the
+cancellation between the terms of Eq. 26 as printed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from .._numerics.roots import CONVERGED, make_brentq
+from ..integrate import make_solver
+from ..rheology import builtin_J, builtin_mu, builtin_mu_surface, builtin_Ymu_Y
+
+HALF_PI = 0.5 * math.pi
+
+#: Phase-1 / phase-2 switch depth, as a fraction of the start depth H.
+ETA_SWITCH = 0.5
+#: Event sub-sampling per step (events here are monotone along the trace).
+N_SUB = 2
+#: Step limit of one trace.
+MAX_STEPS = 100_000
+#: Absolute tolerance of the traces relative to rtol (states are O(1) after scaling by H).
+ATOL_FACTOR = 1e-3
+
+# Trace outcomes ("kind")
+REACHED_SURFACE = 0
+TANGENT_PHASE1 = 1
+TANGENT_PHASE2 = 2
+
+# Kernel status codes (shared by the H* solver and the trace)
+OK = 0
+NO_STEADY_FLOW = 1
+ROOT_FAILED = -10
+TRACE_FAILED = -11
+
+N1 = 5  # phase-1 state: xi, eta, alpha, ell, area
+N2 = 3  # phase-2 state: xi, ell, area
+
+#: Preallocated arrays of one trace: the two integrator workspaces and their inputs.
+TraceWork = namedtuple("TraceWork", "ws1 ws2 y0_1 atol_1 dir_1 term_1 y0_2 atol_2 dir_2 term_2")
+
+Kernels = namedtuple(
+    "Kernels",
+    "mu Ymu_Y J mu_surface B_star B_max H_crit H_star f_over_eta trace_line "
+    "solve_noslip phase1 phase2 workspaces",
+)
+
+
+def make_kernels(mu, Ymu_Y, J, mu_surface):
+    """Build the compiled kernels for one family of laws.
+
+    Parameters
+    ----------
+    mu, Ymu_Y, J : njit functions ``(Y, p) -> float``
+        ``μ(Y)``, ``Y dμ/dY`` and ``J(Y) = ∫_0^Y Ŷ² μ_Y dŶ``.
+    mu_surface : njit function ``(p) -> float``
+        ``μ(Y -> 0)``, possibly ``inf``.
+    """
+
+    # ----------------------------------------------------------------- scalars
+    @njit(cache=False)
+    def B_star(H, tan_theta, p):
+        """B* of the corrected Eq. 28: ``H² (tan θ - μ(H)) / (-2 J(H))``."""
+        return H * H * (tan_theta - mu(H, p)) / (-2.0 * J(H, p))
+
+    @njit(cache=False)
+    def B_max(H, tan_theta, p):
+        """B_max of the corrected Eq. 25: ``1/2 + (tan θ - μ(H)) / (-2 H μ_Y(H))``."""
+        return 0.5 + (tan_theta - mu(H, p)) / (-2.0 * Ymu_Y(H, p))
+
+    @njit(cache=False)
+    def _mu_minus(z, args):
+        return mu(math.exp(z), args[1]) - args[0]
+
+    brent_mu = make_brentq(_mu_minus)
+
+    @njit(cache=False)
+    def H_crit(tan_theta, p):
+        """Depth where ``μ(H_c) = tan θ`` (below it B* < 0).  Returns (H_c, status)."""
+        if not (tan_theta < mu_surface(p)):
+            return math.nan, NO_STEADY_FLOW
+        z_lo = 0.0
+        z_hi = 0.0
+        # μ decreases with Y: find z_lo with μ > tanθ and z_hi with μ < tanθ
+        k = 0
+        while mu(math.exp(z_lo), p) <= tan_theta:
+            z_lo -= 2.0
+            k += 1
+            if k > 400:
+                return math.nan, NO_STEADY_FLOW
+        k = 0
+        while mu(math.exp(z_hi), p) >= tan_theta:
+            z_hi += 2.0
+            k += 1
+            if k > 400:
+                return math.nan, NO_STEADY_FLOW
+        z, st, _ = brent_mu(z_lo, z_hi, (tan_theta, p), 0.0, 4e-16)
+        if st != CONVERGED:
+            return math.nan, ROOT_FAILED
+        return math.exp(z), OK
+
+    @njit(cache=False)
+    def _two_bstar_minus_one(z, args):
+        return 2.0 * B_star(math.exp(z), args[0], args[1]) - 1.0
+
+    brent_bstar = make_brentq(_two_bstar_minus_one)
+
+    @njit(cache=False)
+    def H_star(tan_theta, p):
+        """The fixed point of Eq. 30, ``B*(H*) = 1/2``.  Returns (H*, status)."""
+        Hc, st = H_crit(tan_theta, p)
+        if st != OK:
+            return math.nan, st
+        z_lo = math.log(Hc)
+        z_hi = z_lo + 1.0
+        k = 0
+        while _two_bstar_minus_one(z_hi, (tan_theta, p)) <= 0.0:
+            z_lo = z_hi
+            z_hi += 1.0
+            k += 1
+            if k > 400:
+                return math.nan, ROOT_FAILED
+        z, st, _ = brent_bstar(z_lo, z_hi, (tan_theta, p), 0.0, 4e-16)
+        if st != CONVERGED:
+            return math.nan, ROOT_FAILED
+        return math.exp(z), OK
+
+    # ---------------------------------------------------------- phase 1 (Eqs 22–24)
+    @njit(cache=False)
+    def rhs1(s, y, dydt, tan_theta, B, H, c0, eta_switch, p):
+        eta = y[1]
+        Y = H * eta
+        m = mu(Y, p)
+        ym = Ymu_Y(Y, p)
+        ca = math.cos(y[2])
+        sa = math.sin(y[2])
+        dydt[0] = ca * m * eta                                   # Eq. 22 / H
+        dydt[1] = -sa * m * eta                                  # Eq. 23 / H
+        dydt[2] = tan_theta - m * ca + ym * (2.0 * B * eta - ca)  # Eq. 24
+        dydt[3] = m * eta                                        # arc length / H
+        dydt[4] = y[0] * sa * m * eta                            # ∫ ξ dη (area / H²)
+
+    @njit(cache=False)
+    def ev_tangent(s, y, tan_theta, B, H, c0, eta_switch, p):
+        return y[2] - HALF_PI
+
+    @njit(cache=False)
+    def ev_switch(s, y, tan_theta, B, H, c0, eta_switch, p):
+        return y[1] - eta_switch
+
+    phase1 = make_solver(rhs1, events=(ev_tangent, ev_switch), inplace=True)
+
+    # ------------------------------------------------- phase 2 (Eqs 26–27, u = √η)
+    @njit(cache=False)
+    def f_over_eta(eta, tan_theta, B, H, c0, p):
+        """``F / (H η)`` from Eq. 26 in the cancellation-free form (η > 0)."""
+        return c0 / eta + tan_theta + 2.0 * B * J(H * eta, p) / (H * H * eta)
+
+    @njit(cache=False)
+    def rhs2(u, y, dydt, tan_theta, B, H, c0, eta_switch, p):
+        if u == 0.0:
+            # every derivative carries a factor u; f/G has a finite limit
+            dydt[0] = 0.0
+            dydt[1] = 0.0
+            dydt[2] = 0.0
+            return
+        eta = u * u
+        fe = f_over_eta(eta, tan_theta, B, H, c0, p)
+        ge = mu(H * eta, p)
+        Ge = math.sqrt((ge - fe) * (ge + fe))
+        dydt[0] = -2.0 * u * fe / Ge
+        dydt[1] = -2.0 * u * ge / Ge
+        dydt[2] = -2.0 * u * y[0]
+
+    @njit(cache=False)
+    def ev_f(u, y, tan_theta, B, H, c0, eta_switch, p):
+        if u == 0.0:
+            return c0
+        return u * u * f_over_eta(u * u, tan_theta, B, H, c0, p)
+
+    phase2 = make_solver(rhs2, events=(ev_f,), inplace=True)
+
+    @njit(cache=False)
+    def workspaces():
+        return TraceWork(phase1.workspace(N1, 2, 1), phase2.workspace(N2, 1, 1),
+                         np.zeros(N1), np.zeros(N1), np.array([1.0, -1.0]),
+                         np.array([1, 1], dtype=np.int64),
+                         np.zeros(N2), np.zeros(N2), np.zeros(1), np.zeros(1, dtype=np.int64))
+
+    @njit(cache=False)
+    def trace_line(tan_theta, B, H, c0, p, rtol, eta_switch, tw):
+        """Trace one iso-velocity line from ``(0, H)``.
+
+        Returns ``(status, kind, xi, eta, ell, area, nfev)`` where ``xi = X/H`` and
+        ``eta = Y/H`` at the end (the surface or the wall-tangency point),
+        ``ell`` the arc length / H and ``area = ∫ ξ dη`` from the end up to the
+        start depth.  ``kind`` is REACHED_SURFACE, TANGENT_PHASE1 or TANGENT_PHASE2.
+        A line that reaches the surface must have ``c0 = 0``.
+        """
+        atol = rtol * ATOL_FACTOR
+        ws1 = tw.ws1
+        ws2 = tw.ws2
+        y0 = tw.y0_1
+        y0[0] = 0.0
+        y0[1] = 1.0
+        y0[2] = 0.0
+        y0[3] = 0.0
+        y0[4] = 0.0
+        tw.atol_1[:] = atol
+        args = (tan_theta, B, H, c0, eta_switch, p)
+        # dα/ds ≥ tanθ - μ(H) + ... > 0 at the start; bound s generously, the events stop it
+        s_max = 1e12
+        st, s_end, nfev1, _ = phase1.integrate(
+            0.0, s_max, y0, args, rtol, tw.atol_1, 0.0, math.inf, MAX_STEPS,
+            tw.dir_1, tw.term_1, N_SUB, ws1)
+        if st != 1:
+            return TRACE_FAILED, -1, math.nan, math.nan, math.nan, math.nan, nfev1
+        y1 = ws1.y
+        if ws1.info_i[4] == 0:  # INFO_EVENT: the tangency event stopped phase 1
+            return OK, TANGENT_PHASE1, y1[0], y1[1], y1[3], y1[4], nfev1
+        eta_sw = y1[1]
+        y20 = tw.y0_2
+        y20[0] = y1[0]
+        y20[1] = y1[3]
+        y20[2] = y1[4]
+        tw.atol_2[:] = atol
+        tw.term_2[0] = 1 if c0 != 0.0 else 0
+        st2, u_end, nfev2, _ = phase2.integrate(
+            math.sqrt(eta_sw), 0.0, y20, args, rtol, tw.atol_2, 0.0, math.inf, MAX_STEPS,
+            tw.dir_2, tw.term_2, N_SUB, ws2)
+        y2 = ws2.y
+        if st2 == 0:
+            return OK, REACHED_SURFACE, y2[0], 0.0, y2[1], y2[2], nfev1 + nfev2
+        if st2 == 1:
+            return OK, TANGENT_PHASE2, y2[0], u_end * u_end, y2[1], y2[2], nfev1 + nfev2
+        return TRACE_FAILED, -1, math.nan, math.nan, math.nan, math.nan, nfev1 + nfev2
+
+    @njit(cache=False)
+    def solve_noslip(tan_theta, p, rtol, tw):
+        """The no-slip Bagnold zone (Sect. 4.2.1) in scaled variables.
+
+        Returns ``(status, H*, B_max(H*), xi_s, ell, area, nfev)``: the fixed point, the
+        Bagnold line's surface abscissa ``X_s / H*``, its half arc length / H* and the
+        area ``∫ ξ dη`` under it.
+        """
+        H, st = H_star(tan_theta, p)
+        if st != OK:
+            return st, H, math.nan, math.nan, math.nan, math.nan, 0
+        Bm = B_max(H, tan_theta, p)
+        # B = 1/2 = B*(H*) to rounding, so F(0) = 0: c0 = 0 exactly (Eq. 26 without cancellation)
+        st, kind, xi, eta, ell, area, nfev = trace_line(tan_theta, 0.5, H, 0.0, p, rtol,
+                                                        ETA_SWITCH, tw)
+        if st != OK or kind != REACHED_SURFACE:
+            return TRACE_FAILED, H, Bm, math.nan, math.nan, math.nan, nfev
+        return OK, H, Bm, xi, ell, area, nfev
+
+    return Kernels(mu, Ymu_Y, J, mu_surface, B_star, B_max, H_crit, H_star,
+                   f_over_eta, trace_line, solve_noslip, phase1, phase2, workspaces)
+
+
+BUILTIN = make_kernels(builtin_mu, builtin_Ymu_Y, builtin_J, builtin_mu_surface)
+
+_B_star = BUILTIN.B_star
+_B_max = BUILTIN.B_max
+_H_star = BUILTIN.H_star
+_trace_line = BUILTIN.trace_line
+_solve_noslip = BUILTIN.solve_noslip
+_workspaces = BUILTIN.workspaces
+
+
+# Module-level cached entry points for the built-in laws -------------------------
+
+@njit(cache=True)
+def builtin_B_star(H, tan_theta, p):
+    return _B_star(H, tan_theta, p)
+
+
+@njit(cache=True)
+def builtin_B_max(H, tan_theta, p):
+    return _B_max(H, tan_theta, p)
+
+
+@njit(cache=True)
+def builtin_H_star(tan_theta, p):
+    return _H_star(tan_theta, p)
+
+
+@njit(cache=True)
+def builtin_trace_line(tan_theta, B, H, c0, p, rtol, eta_switch):
+    return _trace_line(tan_theta, B, H, c0, p, rtol, eta_switch, _workspaces())
+
+
+@njit(cache=True)
+def builtin_solve_noslip(tan_theta, p, rtol):
+    return _solve_noslip(tan_theta, p, rtol, _workspaces())

@@ -1,0 +1,127 @@
+"""Result objects of the physics API: one per job, with a status and a message.
+
+Status strings are the public vocabulary (also printed by the CLI as JSON):
+
+``"ok"``               the solution was computed to the requested tolerance;
+``"no_steady_flow"``   the paper's physics admits no steady flow for these inputs
+                       (a result, not an error);
+``"failed"``           a numerical failure (the message says which); the scalars are NaN.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+OK = "ok"
+NO_STEADY_FLOW = "no_steady_flow"
+FAILED = "failed"
+
+
+def _scalar_dict(obj, exclude=()):
+    out = {}
+    for f in dataclasses.fields(obj):
+        if f.name in exclude or not f.repr:
+            continue
+        v = getattr(obj, f.name)
+        if isinstance(v, np.ndarray):
+            continue
+        if isinstance(v, (np.floating, np.integer)):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None if math.isnan(v) else ("inf" if v > 0 else "-inf")
+        out[f.name] = v
+    return out
+
+
+@dataclass(frozen=True)
+class DeadZoneResult:
+    """Constant-friction dead zone (Sect. 3).
+
+    Attributes
+    ----------
+    status, message : str
+    R : float
+        ``tan θ / μ``.
+    Lambda : float
+        Depth of the characteristic tangent to the walls over the half-width (Eq. 14), traced.
+    Lambda_eq14 : float
+        Eq. 14 evaluated in closed form, for comparison.
+    X_t, Y_t : float
+        Tangency point in units of the line's axis depth h (``Y_t = 1 - 1/R``).
+    wall_tangency_depth_over_a : float
+        Depth of the tangency point over a: ``Λ (1 - 1/R)`` (see docs/paper-notes.md §1).
+    s_t : float
+        Parameter of Eqs. 10–11 at tangency.
+    nfev : int
+    rtol : float
+    theta_deg, mu : float or None
+        The slope and friction when given instead of R.
+    """
+
+    status: str
+    message: str
+    R: float
+    Lambda: float
+    Lambda_eq14: float
+    X_t: float
+    Y_t: float
+    wall_tangency_depth_over_a: float
+    s_t: float
+    nfev: int
+    rtol: float
+    theta_deg: float | None = None
+    mu: float | None = None
+
+    @property
+    def success(self):
+        return self.status == OK
+
+    def to_dict(self):
+        return _scalar_dict(self)
+
+
+@dataclass(frozen=True)
+class ChannelResult:
+    """Steady flow in a channel of half-width a (Sect. 4.2).
+
+    Lengths in m, velocities in m/s, fluxes ``q`` and ``q_paper`` in m²/s per unit channel
+    width 2a.  ``H_star``, ``psi_star``, ``B_max_at_H_star``, ``L_theta`` and ``surface_slope``
+    are dimensionless.
+    """
+
+    status: str
+    message: str
+    wall: str
+    theta_deg: float
+    tan_theta: float
+    H_star: float
+    psi_star: float
+    B_max_at_H_star: float
+    h_bagnold: float
+    h_bagnold_over_a: float
+    L_theta: float
+    surface_slope: float
+    v_max: float
+    q: float
+    q_paper: float
+    half_width: float
+    diameter: float
+    g: float
+    rtol: float
+    nfev: int
+    law: object = field(repr=False, default=None)
+    profile_h: np.ndarray = field(repr=False, default=None)
+    profile_w: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def success(self):
+        return self.status == OK
+
+    def to_dict(self):
+        d = _scalar_dict(self, exclude=("law",))
+        d["law"] = repr(self.law)
+        return d
