@@ -29,7 +29,6 @@ from granflow_fast.reference import (
     bagnold_line,
     cycloid,
     flux_2d,
-    line_points,
     s_t_exact,
     solve_noslip,
     surface_slope,

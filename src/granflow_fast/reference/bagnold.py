@@ -517,7 +517,8 @@ def flux_2d(res, n=4000, epsrel=1e-9):
     Returns
     -------
     float
-        q [m²/s].  The splines limit the agreement to ~1e-7 relative.
+        q [m²/s].  Agrees with :func:`solve_noslip` to ~1e-11 relative at
+        ``rtol = 1e-10`` (the splines of 2n - 1 points are the limit).
     """
     line = res.line
     H = res.H_star
