@@ -86,6 +86,21 @@ def solve_deadzone(R=None, *, theta_deg=None, mu=None, rtol=DEFAULT_RTOL):
         theta_deg, mu)
 
 
+def characteristic_curve(R, *, x_stop=math.inf, rtol=1e-9):
+    """Points ``(X, Y, α)`` of the constant-friction characteristic from ``(0, 1)`` (Eqs. 10–11).
+
+    Stops at wall tangency (``R > 1``) or at ``X = x_stop``.  Returns an array of shape
+    (m, 3) at the integrator's step points (for plots).
+    """
+    R = check_number("R", R, positive=True)
+    if not R > 1.0 and not math.isfinite(x_stop):
+        raise ValueError("for R <= 1 the line never becomes tangent: give a finite x_stop")
+    st, ts, ys, Qs = cf.trace_dense(R, float(x_stop), check_rtol(rtol))
+    if st != 1:
+        raise RuntimeError(f"characteristic trace failed with integrator status {st}")
+    return np.array(ys)
+
+
 # ---------------------------------------------------------------------- Sect. 4
 
 

@@ -53,6 +53,9 @@ N_SUB = 2
 MAX_STEPS = 100_000
 #: Absolute tolerance of the traces relative to rtol (states are O(1) after scaling by H).
 ATOL_FACTOR = 1e-3
+#: ... and of ζ = 1 - η and α in phase 1, which must be resolved relative to themselves.
+ATOL_SMALL = 1e-10
+ATOL_FLOOR = 1e-16
 
 # Trace outcomes ("kind")
 REACHED_SURFACE = 0
@@ -64,6 +67,8 @@ OK = 0
 NO_STEADY_FLOW = 1
 ROOT_FAILED = -10
 TRACE_FAILED = -11
+#: B >= B_max(H): dα/ds <= 0 at the start, the line bends down (Eq. 25)
+DOES_NOT_RISE = -12
 
 N1 = 5  # phase-1 state: xi, eta, alpha, ell, area
 N2 = 3  # phase-2 state: xi, ell, area
@@ -73,7 +78,7 @@ TraceWork = namedtuple("TraceWork", "ws1 ws2 y0_1 atol_1 dir_1 term_1 y0_2 atol_
 
 Kernels = namedtuple(
     "Kernels",
-    "mu Ymu_Y J mu_surface B_star B_max H_crit H_star f_over_eta trace_line "
+    "mu Ymu_Y J mu_surface B_star B_max H_crit H_star f_over_eta rhs_char trace_line "
     "solve_noslip phase1 phase2 workspaces",
 )
 
@@ -160,14 +165,17 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
     # ---------------------------------------------------------- phase 1 (Eqs 22–24)
     @njit(cache=False)
     def rhs1(s, y, dydt, tan_theta, B, H, c0, eta_switch, p):
-        eta = y[1]
+        # state (ξ, ζ = 1 - η, α, ℓ, area): ζ rather than η keeps the small depth change near
+        # the start to full relative precision (matters when B -> B_max, where the line runs
+        # nearly horizontally for a long way)
+        eta = 1.0 - y[1]
         Y = H * eta
         m = mu(Y, p)
         ym = Ymu_Y(Y, p)
         ca = math.cos(y[2])
         sa = math.sin(y[2])
         dydt[0] = ca * m * eta                                   # Eq. 22 / H
-        dydt[1] = -sa * m * eta                                  # Eq. 23 / H
+        dydt[1] = sa * m * eta                                   # -Eq. 23 / H
         dydt[2] = tan_theta - m * ca + ym * (2.0 * B * eta - ca)  # Eq. 24
         dydt[3] = m * eta                                        # arc length / H
         dydt[4] = y[0] * sa * m * eta                            # ∫ ξ dη (area / H²)
@@ -178,7 +186,7 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
 
     @njit(cache=False)
     def ev_switch(s, y, tan_theta, B, H, c0, eta_switch, p):
-        return y[1] - eta_switch
+        return (1.0 - y[1]) - eta_switch
 
     phase1 = make_solver(rhs1, events=(ev_tangent, ev_switch), inplace=True)
 
@@ -229,16 +237,22 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         start depth.  ``kind`` is REACHED_SURFACE, TANGENT_PHASE1 or TANGENT_PHASE2.
         A line that reaches the surface must have ``c0 = 0``.
         """
+        if not B < B_max(H, tan_theta, p):
+            return DOES_NOT_RISE, -1, math.nan, math.nan, math.nan, math.nan, 0
         atol = rtol * ATOL_FACTOR
         ws1 = tw.ws1
         ws2 = tw.ws2
         y0 = tw.y0_1
         y0[0] = 0.0
-        y0[1] = 1.0
+        y0[1] = 0.0
         y0[2] = 0.0
         y0[3] = 0.0
         y0[4] = 0.0
         tw.atol_1[:] = atol
+        # ζ and α start at 0 and matter relative to themselves (see rhs1)
+        # (floored: the rounding noise of Eq. 24 near the start is ~1e-17 per unit s)
+        tw.atol_1[1] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
+        tw.atol_1[2] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
         args = (tan_theta, B, H, c0, eta_switch, p)
         # dα/ds ≥ tanθ - μ(H) + ... > 0 at the start; bound s generously, the events stop it
         s_max = 1e12
@@ -249,8 +263,8 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
             return TRACE_FAILED, -1, math.nan, math.nan, math.nan, math.nan, nfev1
         y1 = ws1.y
         if ws1.info_i[4] == 0:  # INFO_EVENT: the tangency event stopped phase 1
-            return OK, TANGENT_PHASE1, y1[0], y1[1], y1[3], y1[4], nfev1
-        eta_sw = y1[1]
+            return OK, TANGENT_PHASE1, y1[0], 1.0 - y1[1], y1[3], y1[4], nfev1
+        eta_sw = 1.0 - y1[1]
         y20 = tw.y0_2
         y20[0] = y1[0]
         y20[1] = y1[3]
@@ -287,7 +301,7 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         return OK, H, Bm, xi, ell, area, nfev
 
     return Kernels(mu, Ymu_Y, J, mu_surface, B_star, B_max, H_crit, H_star,
-                   f_over_eta, trace_line, solve_noslip, phase1, phase2, workspaces)
+                   f_over_eta, rhs1, trace_line, solve_noslip, phase1, phase2, workspaces)
 
 
 BUILTIN = make_kernels(builtin_mu, builtin_Ymu_Y, builtin_J, builtin_mu_surface)

@@ -1,0 +1,247 @@
+"""The no-slip Bagnold zone (Sect. 4.2.1, App. B) against an independent 30-digit computation.
+
+``highprec`` evaluates the same quantities by mpmath quadrature of the Y-integrals of the first
+integral (Eqs. 26–27) with a bracketing root finder: no ODE, no closed form of J.
+"""
+
+import math
+
+import highprec as hp
+import highprec_lines as hpl
+import numpy as np
+import pytest
+
+from granflow_fast import api
+from granflow_fast.physics import characteristics as ch
+from granflow_fast.rheology import JopLaw, LinearLaw
+
+SCALARS = ["H_star", "psi_star", "B_max_at_H_star", "h_bagnold", "L_theta", "surface_slope",
+           "v_max", "q", "q_paper"]
+# θ = 20.85° is the paper's tanθ -> μs case (X ~ 1e7); 32.6° has μ2 - tanθ = 5e-4 (H* ~ 5e-6)
+THETAS = [20.85, 21.0, 22.6, 25.0, 28.0, 31.0, 32.5, 32.6]
+
+
+def rel_err(x, ref):
+    return abs(x - float(ref)) / abs(float(ref))
+
+
+@pytest.mark.parametrize("theta", THETAS)
+def test_default_settings_within_1e8_of_high_precision(theta):
+    r = api.solve_channel(theta, wall="no-slip")
+    ref = hp.noslip(theta)
+    assert r.status == "ok"
+    for name in SCALARS:
+        assert rel_err(getattr(r, name), ref[name]) < 1e-8, name
+    assert rel_err(r.h_bagnold_over_a, ref["h_over_a"]) < 1e-8
+
+
+@pytest.mark.parametrize("theta", [20.85, 22.6, 32.6])
+@pytest.mark.parametrize("rtol", [1e-4, 1e-6, 1e-8, 1e-10, 1e-12])
+def test_error_scales_with_rtol(theta, rtol):
+    # the free-surface approach is where a naive forward trace fails; here the error must
+    # stay a modest multiple of rtol at every tolerance
+    r = api.solve_channel(theta, wall="no-slip", rtol=rtol)
+    ref = hp.noslip(theta)
+    assert r.status == "ok"
+    for name in ("h_bagnold", "L_theta", "q", "v_max"):
+        assert rel_err(getattr(r, name), ref[name]) < 100 * rtol + 1e-13, name
+    # H* comes from a root finder, independent of rtol
+    assert rel_err(r.H_star, ref["H_star"]) < 1e-12
+
+
+def test_near_mu_s_large_X():
+    # tanθ -> μs+: H* -> ∞; the paper: X reaches order 1e7 at θ = 20.85°
+    r = api.solve_channel(20.85, wall="no-slip")
+    X_s = r.H_star / r.h_bagnold_over_a
+    assert 1e6 < X_s < 1e8
+    assert r.H_star > 1e5
+
+
+def test_near_mu_2_small_H():
+    # tanθ -> μ2-: H* -> 0 with cancellation in the printed Eq. 26 form.  The input tanθ
+    # itself is only known to eps*μ2 absolutely, so the condition number of H* in tanθ,
+    # ~ 2 μ2 / (μ2 - tanθ), limits any method; we use θ with μ2 - tanθ ≈ 1e-6.
+    theta = math.degrees(math.atan(0.64 - 1e-6))
+    r = api.solve_channel(theta, wall="no-slip")
+    ref = hp.noslip(theta)
+    assert r.status == "ok"
+    assert r.H_star < 1e-10
+    cond = 2 * 0.64 / (0.64 - r.tan_theta)
+    for name in ("H_star", "h_bagnold", "L_theta", "v_max", "q"):
+        assert rel_err(getattr(r, name), ref[name]) < 1e-8 + 10 * cond * 2.2e-16, name
+
+
+@pytest.mark.parametrize("theta", [15.0, 20.8, 32.62, 33.0, 60.0])
+def test_outside_range_is_no_steady_flow(theta):
+    r = api.solve_channel(theta, wall="no-slip")
+    assert r.status == "no_steady_flow"
+    assert math.isnan(r.H_star)
+
+
+def test_L_theta_range_and_h_bagnold_limits():
+    # App. B: 1 <= L_θ <= 1.025; Fig. 5: h_B -> 0 as tanθ -> μ2 (Eq. 33)
+    thetas = np.degrees(np.arctan(np.linspace(0.3805, 0.6399, 40)))
+    L = np.array([api.solve_channel(t, wall="no-slip").L_theta for t in thetas])
+    hb = np.array([api.solve_channel(t, wall="no-slip").h_bagnold_over_a for t in thetas])
+    assert np.all(L >= 1.0) and np.all(L <= 1.025)
+    assert hb.max() > 0.15
+    # both ends: h_B/a -> 0 like sqrt(distance to the end of the range)
+    for end, sign in ((0.64, -1.0), (0.38, 1.0)):
+        hb_e = [api.solve_channel(math.degrees(math.atan(end + sign * e)), wall="no-slip").h_bagnold_over_a
+                for e in (1e-4, 1e-6)]
+        assert hb_e[1] / hb_e[0] == pytest.approx(0.1, rel=2e-3)
+
+
+def test_B_star_line_reaches_surface_with_zero_dX_ds():
+    # Any H with B*(H) < B_max(H), not only H*: with B = B*(H) the line of Eqs. 22-24 ends on Y = 0
+    law = JopLaw()
+    t = math.tan(math.radians(22.6))
+    for H in (10.0, 65.0, 120.0):
+        B = ch.builtin_B_star(H, t, law.params)
+        st, kind, xi, eta, ell, area, nfev = ch.builtin_trace_line(t, B, H, 0.0, law.params, 1e-10, 0.5)
+        assert st == ch.OK and kind == ch.REACHED_SURFACE and eta == 0.0
+        # dX/ds = F -> 0 at the surface: F/(H η) tends to tanθ (finite), so F = O(η)
+        for eta_small in (1e-6, 1e-9):
+            fe = ch.BUILTIN.f_over_eta(eta_small, t, B, H, 0.0, law.params)
+            assert fe == pytest.approx(t, rel=1e-2)
+
+
+def test_B_above_B_max_does_not_rise():
+    # right of the no-solution boundary of Fig. 4: the line from (0, H) bends down (status, no hang)
+    law = JopLaw()
+    t = math.tan(math.radians(22.6))
+    H = 300.0
+    B = ch.builtin_B_star(H, t, law.params)
+    assert B > ch.builtin_B_max(H, t, law.params)
+    st, *_ = ch.builtin_trace_line(t, B, H, 0.0, law.params, 1e-10, 0.5)
+    assert st == ch.DOES_NOT_RISE
+
+
+def test_printed_B_star_does_not_reach_surface():
+    # docs/paper-notes.md §3: the printed Eq. 28 (no factor I) gives a different B; the line then
+    # meets a wall tangentially below the surface (F(0) < 0) instead of reaching it
+    law = JopLaw()
+    t = math.tan(math.radians(22.6))
+    H = 65.0
+    B_ours = ch.builtin_B_star(H, t, law.params)
+    B_printed = hpl.B_star_printed(H, t, hp.MpJop())
+    assert abs(float(B_printed) - B_ours) > 0.1
+    D = -2.0 * ch.BUILTIN.J(H, law.params)
+    c0 = D / H**2 * (float(B_printed) - B_ours)
+    st, kind, *_ = ch.builtin_trace_line(t, float(B_printed), H, c0, law.params, 1e-10, 0.5)
+    assert not (st == ch.OK and kind == ch.REACHED_SURFACE)
+
+
+def test_dalpha_ds_vanishes_at_B_max():
+    # Eq. 24 at the start (Y = H, α = 0): zero exactly when B = B_max (our Eq. 25), and of the
+    # sign of B_max - B otherwise.  The printed Eq. 25 (no factor I) does not make it vanish.
+    law = JopLaw()
+    t = math.tan(math.radians(22.6))
+    rhs = ch.BUILTIN.rhs_char
+    y = np.array([0.0, 0.0, 0.0, 0.0, 0.0])  # (ξ, ζ = 1 - η, α, ℓ, area) at the start
+    dy = np.zeros(5)
+    for H in (5.0, 65.0, 1000.0):
+        Bm = ch.builtin_B_max(H, t, law.params)
+        rhs(0.0, y, dy, t, Bm, H, 0.0, 0.5, law.params)
+        assert abs(dy[2]) < 1e-14
+        rhs(0.0, y, dy, t, Bm - 1e-3, H, 0.0, 0.5, law.params)
+        assert dy[2] > 0
+        rhs(0.0, y, dy, t, Bm + 1e-3, H, 0.0, 0.5, law.params)
+        assert dy[2] < 0
+        B_printed = float(hpl.B_max_printed(H, t, hp.MpJop()))
+        rhs(0.0, y, dy, t, B_printed, H, 0.0, 0.5, law.params)
+        assert abs(dy[2]) > 1e-3
+
+
+_TANGENCY_REF = {}
+
+
+def _hp_tangency(H, t, B):
+    key = (H, t, B)
+    if key not in _TANGENCY_REF:
+        _TANGENCY_REF[key] = tuple(float(v) for v in hpl.tangency(H, t, B, hp.MpJop()))
+    return _TANGENCY_REF[key]
+
+
+@pytest.mark.parametrize("delta", [1e-2, 1e-4, 1e-6, 1e-8])
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8, 1e-10, 1e-12])
+def test_B_close_to_B_max(delta, rtol):
+    # Where B_max < B* (left of the cross in Fig. 4) a line with B = B_max - δ runs nearly
+    # horizontally for a long way before it turns up to the wall tangency, and X_t grows like
+    # c log(1/δ).  Compare with the 30-digit quadrature of Eqs. 26-27 (highprec_lines).
+    # The double-precision input B = B_max - δ carries an error ~eps |B|, which moves X_t by
+    # c eps |B| / δ: that conditioning term is part of the bound (docs/stability.md).
+    law = JopLaw()
+    t = math.tan(math.radians(22.6))
+    H = 1000.0
+    Bm = ch.builtin_B_max(H, t, law.params)
+    Bs = ch.builtin_B_star(H, t, law.params)
+    assert Bm < Bs
+    B = Bm - delta
+    D = -2.0 * ch.BUILTIN.J(H, law.params)
+    c0 = D / H**2 * (B - Bs)
+    st, kind, xi, eta, ell, area, nfev = ch.builtin_trace_line(t, B, H, c0, law.params, rtol, 0.5)
+    assert st == ch.OK and kind in (ch.TANGENT_PHASE1, ch.TANGENT_PHASE2)
+    X_t, Y_t = _hp_tangency(H, t, B)
+    X_10, _ = _hp_tangency(H, t, Bm - 10 * delta)
+    c = (X_t - X_10) / math.log(10.0)
+    assert 4e3 < c < 6e3  # X_t ~ c log(1/δ)
+    cond = c * 4 * 2.2e-16 * abs(B) / delta / X_t
+    assert abs(xi * H / X_t - 1) < 100 * rtol + 10 * cond
+    assert abs(eta * H / Y_t - 1) < 100 * rtol + 10 * cond
+    assert nfev < 20_000  # cost guard: no step-size collapse near the saddle
+
+
+def test_linear_law_closed_form_H_star():
+    # μ = μs + b I: B*(H) = 1/2 gives sqrt(H*) = 4 b I_ref / (3 (tanθ - μs))
+    law = LinearLaw(0.38, 0.5, 0.7)
+    theta = 25.0
+    r = api.solve_channel(theta, wall="no-slip", law=law)
+    t = math.tan(math.radians(theta))
+    assert r.status == "ok"
+    assert r.H_star == pytest.approx((4 * 0.5 * 0.7 / (3 * (t - 0.38))) ** 2, rel=1e-12)
+    ref = hp.noslip(theta, law=hp.MpLinear("0.38", "0.5", "0.7"))
+    for name in ("h_bagnold", "L_theta", "q", "v_max"):
+        assert rel_err(getattr(r, name), ref[name]) < 1e-8, name
+    assert r.surface_slope == -math.inf
+
+
+def test_flux_exact_vs_paper():
+    # q is the integral of w over the Bagnold zone; q_paper is Eq. 39 from the same scalars
+    from granflow_fast.reference import bagnold as refb
+
+    r = api.solve_channel(22.6, wall="no-slip")
+    C = r.law.I_ref / r.diameter * math.sqrt(r.g * math.cos(math.radians(22.6)) / r.H_star)
+    assert r.q_paper == pytest.approx(C * r.L_theta * r.h_bagnold**2.5 / 7, rel=1e-14)
+    res = refb.solve_noslip(22.6)
+    assert r.q == pytest.approx(refb.flux_2d(res), rel=1e-5)
+    assert r.q / r.q_paper == pytest.approx(1.4527425, rel=1e-6)
+
+
+def test_profile_is_eq37():
+    r = api.solve_channel(25.0, wall="no-slip")
+    assert r.profile_w[0] == pytest.approx(r.v_max, rel=1e-14)
+    assert r.profile_w[-1] == pytest.approx(0.0, abs=1e-15)
+    assert r.profile_h[-1] == pytest.approx(r.h_bagnold)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(theta_deg=float("nan")), "theta_deg"),
+        (dict(theta_deg=22.6, half_width=-1.0), "half_width"),
+        (dict(theta_deg=22.6, diameter=0.0), "diameter"),
+        (dict(theta_deg=22.6, g=float("inf")), "g"),
+        (dict(theta_deg=22.6, rtol=1.0), "rtol"),
+        (dict(theta_deg=22.6, wall="slippery"), "wall"),
+    ],
+)
+def test_bad_input(kwargs, match):
+    kwargs.setdefault("wall", "no-slip")
+    with pytest.raises(ValueError, match=match):
+        api.solve_channel(**kwargs)
+
+
+def test_bad_law_parameters():
+    with pytest.raises(ValueError, match="mu_2 must be > mu_s"):
+        api.solve_channel(22.6, wall="no-slip", law=JopLaw(0.5, 0.5))
