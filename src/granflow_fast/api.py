@@ -224,3 +224,145 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         h_bagnold=h_b, h_bagnold_over_a=hb_over_a, L_theta=L_theta, surface_slope=slope,
         v_max=v_max, q=q, q_paper=q_paper, nfev=int(nfev), profile_h=hs, profile_w=ws,
         **common)
+
+
+def phase_diagram(theta_deg, psi=None, *, law=None):
+    """The ψ phase diagram of Eq. 30 (Fig. 4): ``dψ/d ln h = B*(H) - 1/2`` at ``H = e^{-2ψ}``.
+
+    Parameters
+    ----------
+    theta_deg : float
+    psi : array_like, optional
+        Values of ψ; default 801 points on ``ψ* ± 2.5``.
+    law : Law, optional
+
+    Returns
+    -------
+    dict
+        ``psi``, ``H``, ``dpsi_dlnh``, ``B_star``, ``B_max``, ``no_solution`` (``B* > B_max``:
+        the line cannot rise to the surface), ``psi_star`` (the fixed point) and
+        ``psi_cross`` (where ``B* = B_max``; NaN if it is not bracketed by ``psi``).
+    """
+    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+    law = _resolve_law(law)
+    K, builtin = _kernels_for(law)
+    t = math.tan(math.radians(theta_deg))
+    lo, hi = law.tan_range
+    if not lo < t < hi:
+        raise ValueError(f"no steady flow at theta = {theta_deg:g} deg: tan(theta) outside "
+                         f"({lo:.6g}, {hi:.6g}), no fixed point")
+    p = law.params
+    H_s, st = ch.builtin_H_star(t, p) if builtin else K.H_star(t, p)
+    if st != ch.OK:
+        raise RuntimeError(f"H* root finding failed (status {st})")
+    psi_star = -0.5 * math.log(H_s)
+    if psi is None:
+        psi = np.linspace(psi_star - 2.5, psi_star + 2.5, 801)
+    psi = np.ascontiguousarray(psi, dtype=float)
+    if psi.ndim != 1 or not np.all(np.isfinite(psi)):
+        raise ValueError("psi must be a 1-D array of finite numbers")
+    bs = np.empty_like(psi)
+    bm = np.empty_like(psi)
+    if builtin:
+        ch.builtin_phase_curve(t, p, psi, bs, bm)
+    else:
+        for i, v in enumerate(psi):
+            bs[i] = K.B_star(math.exp(-2 * v), t, p)
+            bm[i] = K.B_max(math.exp(-2 * v), t, p)
+    diff = bs - bm
+    psi_cross = math.nan
+    idx = np.nonzero(np.diff(np.sign(diff)) != 0)[0]
+    if idx.size:
+        from scipy.optimize import brentq
+
+        f_bs, f_bm = (ch.builtin_B_star, ch.builtin_B_max) if builtin else (K.B_star, K.B_max)
+
+        def g(v):
+            H = math.exp(-2 * v)
+            return f_bs(H, t, p) - f_bm(H, t, p)
+
+        psi_cross = brentq(g, psi[idx[0]], psi[idx[0] + 1], xtol=1e-14, rtol=1e-14)
+    return {"psi": psi, "H": np.exp(-2 * psi), "dpsi_dlnh": bs - 0.5, "B_star": bs,
+            "B_max": bm, "no_solution": bs > bm, "psi_star": psi_star, "psi_cross": psi_cross,
+            "theta_deg": theta_deg}
+
+
+# -------------------------------------------------------------- lines and flow net
+
+
+def bagnold_line(theta_deg, *, law=None, rtol=1e-9):
+    """The Bagnold iso-velocity line from ``(0, 1)``, in units of its own axis depth h.
+
+    Every Bagnold iso-line is a scaled copy of it (Sect. 4.2.1); the one from
+    ``(0, h_Bagnold)`` meets the free surface at the wall.
+
+    Returns
+    -------
+    dict
+        ``x``, ``y`` (arrays, units of h, y downwards), ``alpha`` (the local angle of Eq. 8),
+        ``gamma_ratio`` = ``|γ̇| / |φ(h)|`` along the line for the constructed self-similar
+        field, ``1 / (x sin α + y cos α)`` — the paper assumes it is 1 (Sect. 4.1) —,
+        and ``H_star``.
+    """
+    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+    law = _resolve_law(law)
+    K, builtin = _kernels_for(law)
+    t = math.tan(math.radians(theta_deg))
+    lo, hi = law.tan_range
+    if not lo < t < hi:
+        raise ValueError(f"no steady flow at theta = {theta_deg:g} deg: no Bagnold line")
+    p = law.params
+    rtol = check_rtol(rtol)
+    if builtin:
+        H, st = ch.builtin_H_star(t, p)
+        out = ch.builtin_trace_line_dense(t, 0.5, H, 0.0, p, rtol, ch.ETA_SWITCH)
+    else:
+        H, st = K.H_star(t, p)
+        out = K.trace_line_dense(t, 0.5, H, 0.0, p, rtol, ch.ETA_SWITCH, K.workspaces())
+    st2, kind, ts1, ys1, Qs1, us2, ys2, Qs2 = out
+    if st != ch.OK or st2 != ch.OK or kind != ch.REACHED_SURFACE:
+        raise RuntimeError(f"Bagnold line trace failed (status {st}, {st2})")
+    eta2 = us2**2
+    cos2 = np.array([K.f_over_eta(e, t, 0.5, H, 0.0, p) / K.mu(H * e, p) if e > 0 else
+                     t / float(K.mu_surface(p)) for e in eta2])
+    x = np.concatenate([ys1[:, 0], ys2[1:, 0]])
+    y = np.concatenate([1.0 - ys1[:, 1], eta2[1:]])
+    alpha = np.concatenate([ys1[:, 2], np.arccos(np.clip(cos2[1:], -1.0, 1.0))])
+    gamma_ratio = 1.0 / (x * np.sin(alpha) + y * np.cos(alpha))
+    return {"x": x, "y": y, "alpha": alpha, "gamma_ratio": gamma_ratio, "H_star": H}
+
+
+def flow_net(theta_deg, *, law=None, n_iso=8, n_xi=9, rtol=1e-9):
+    """Iso-velocity lines and ξ-lines (Eq. 19) of the no-slip Bagnold zone, in units of a.
+
+    Returns a dict with ``iso`` (list of (x, y) arrays), ``xi`` (list of (x, y) arrays, from
+    the surface down to the Bagnold boundary or the wall), ``boundary`` (the Bagnold line
+    through the wall's surface point), ``h_bagnold_over_a``, and the constant-friction dead
+    zone boundary ``deadzone`` for μ = μs (``None`` when tanθ <= μs) with its ``Lambda``.
+    """
+    from .physics import flownet
+
+    line = bagnold_line(theta_deg, law=law, rtol=rtol)
+    law = _resolve_law(law)
+    x1, y1, a1 = line["x"], line["y"], line["alpha"]
+    hb = 1.0 / x1[-1]  # h_B / a: the line from (0, h_B) ends at x = a
+    iso = [(hb * k / n_iso * x1, hb * k / n_iso * y1) for k in range(1, n_iso + 1)]
+    phi = np.arctan2(y1, x1)
+    order = np.argsort(phi)
+    phi_tab = np.ascontiguousarray(phi[order])
+    alpha_tab = np.ascontiguousarray(a1[order])
+    r_tab = np.ascontiguousarray(np.hypot(x1, y1)[order])
+    xi_lines = [(np.zeros(2), np.array([0.0, hb]))]
+    for x0 in np.linspace(0.0, 1.0, n_xi + 1)[1:-1]:
+        st, ys = flownet.trace_xi_line(float(x0), 0.0, phi_tab, alpha_tab, r_tab, hb, 1e-6, 10.0)
+        xi_lines.append((ys[:, 0], ys[:, 1]))
+    dz = None
+    mu_s = law.tan_range[0]
+    t = math.tan(math.radians(theta_deg))
+    if t > mu_s:
+        R = t / mu_s
+        curve = characteristic_curve(R)
+        lam = lambda_eq14(R)
+        dz = {"x": lam * curve[:, 0], "y": lam * curve[:, 1], "Lambda": lam, "R": R}
+    return {"iso": iso, "xi": xi_lines, "boundary": (hb * x1, hb * y1),
+            "h_bagnold_over_a": hb, "deadzone": dz}

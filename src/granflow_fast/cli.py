@@ -123,6 +123,13 @@ def _cmd_solve(ns):
         return _fail(str(exc))
     except NotImplementedError as exc:
         return _fail(str(exc))
+    if ns.plot and r.success:
+        from . import plotting
+
+        try:
+            plotting.plot_flow_net(api.flow_net(ns.theta, law=law), ns.plot, ns.theta)
+        except OSError as exc:
+            return _fail(f"cannot write {ns.plot}: {exc}")
     lines = [f"granular channel flow, theta = {r.theta_deg:g} deg, wall = {r.wall}, law = {law!r}",
              f"status: {r.status}"]
     if r.success:
@@ -141,6 +148,38 @@ def _cmd_solve(ns):
     else:
         lines.append(r.message)
     _emit(r, ns.json, lines)
+    return 0
+
+
+# ------------------------------------------------------------------ phase
+
+
+def _cmd_phase(ns):
+    from . import api
+
+    try:
+        law = _law_from_ns(ns)
+        d = api.phase_diagram(ns.theta, law=law)
+    except ValueError as exc:
+        return _fail(str(exc))
+    out = {"theta_deg": d["theta_deg"], "psi_star": d["psi_star"],
+           "psi_cross": None if math.isnan(d["psi_cross"]) else d["psi_cross"],
+           "H_star": math.exp(-2 * d["psi_star"])}
+    if ns.plot:
+        from . import plotting
+
+        try:
+            plotting.plot_phase(d, ns.plot)
+        except OSError as exc:
+            return _fail(f"cannot write {ns.plot}: {exc}")
+    if ns.json:
+        print(json.dumps(out, allow_nan=False))
+    else:
+        print(f"psi phase diagram (Eq. 30), theta = {d['theta_deg']:g} deg, law = {law!r}")
+        print(f"fixed point psi* = {_fmt(d['psi_star'])} (H* = {_fmt(out['H_star'])})")
+        print(f"B* = B_max at psi = {_fmt(d['psi_cross'])}; no solution for psi below it")
+        if ns.plot:
+            print(f"plot written to {ns.plot}")
     return 0
 
 
@@ -171,7 +210,17 @@ def build_parser():
     s.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
     s.add_argument("--rtol", type=_positive_float, default=1e-10)
     s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--plot", metavar="FILE", help="draw the flow net and zones (Fig. 6) into FILE")
     s.set_defaults(func=_cmd_solve)
+
+    f = sub.add_parser("phase", help="psi phase diagram (Eq. 30, Fig. 4)")
+    f.add_argument("--theta", type=_finite_float, default=22.6, help="slope in degrees (default 22.6)")
+    f.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
+    f.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
+    f.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
+    f.add_argument("--json", action="store_true", help="print one JSON object")
+    f.add_argument("--plot", metavar="FILE", help="draw Fig. 4 into FILE")
+    f.set_defaults(func=_cmd_phase)
     return p
 
 

@@ -51,6 +51,8 @@ ETA_SWITCH = 0.5
 N_SUB = 2
 #: Step limit of one trace.
 MAX_STEPS = 100_000
+#: Bound of the phase-1 parameter s (the events stop the trace long before).
+S_MAX = 1e12
 #: Absolute tolerance of the traces relative to rtol (states are O(1) after scaling by H).
 ATOL_FACTOR = 1e-3
 #: ... and of ζ = 1 - η and α in phase 1, which must be resolved relative to themselves.
@@ -79,7 +81,7 @@ TraceWork = namedtuple("TraceWork", "ws1 ws2 y0_1 atol_1 dir_1 term_1 y0_2 atol_
 Kernels = namedtuple(
     "Kernels",
     "mu Ymu_Y J mu_surface B_star B_max H_crit H_star f_over_eta rhs_char trace_line "
-    "solve_noslip phase1 phase2 workspaces",
+    "trace_line_dense solve_noslip phase1 phase2 workspaces",
 )
 
 
@@ -228,6 +230,27 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
                          np.zeros(N2), np.zeros(N2), np.zeros(1), np.zeros(1, dtype=np.int64))
 
     @njit(cache=False)
+    def _prepare_phase1(rtol, tw):
+        y0 = tw.y0_1
+        y0[:] = 0.0
+        tw.atol_1[:] = rtol * ATOL_FACTOR
+        # ζ and α start at 0 and matter relative to themselves (see rhs1); floored because
+        # the rounding noise of Eq. 24 near the start is ~1e-17 per unit s
+        tw.atol_1[1] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
+        tw.atol_1[2] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
+
+    @njit(cache=False)
+    def _prepare_phase2(y1, c0, rtol, tw):
+        """Phase-2 start from the phase-1 end state; returns u at the switch."""
+        y20 = tw.y0_2
+        y20[0] = y1[0]
+        y20[1] = y1[3]
+        y20[2] = y1[4]
+        tw.atol_2[:] = rtol * ATOL_FACTOR
+        tw.term_2[0] = 1 if c0 != 0.0 else 0
+        return math.sqrt(1.0 - y1[1])
+
+    @njit(cache=False)
     def trace_line(tan_theta, B, H, c0, p, rtol, eta_switch, tw):
         """Trace one iso-velocity line from ``(0, H)``.
 
@@ -239,47 +262,59 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         """
         if not B < B_max(H, tan_theta, p):
             return DOES_NOT_RISE, -1, math.nan, math.nan, math.nan, math.nan, 0
-        atol = rtol * ATOL_FACTOR
-        ws1 = tw.ws1
-        ws2 = tw.ws2
-        y0 = tw.y0_1
-        y0[0] = 0.0
-        y0[1] = 0.0
-        y0[2] = 0.0
-        y0[3] = 0.0
-        y0[4] = 0.0
-        tw.atol_1[:] = atol
-        # ζ and α start at 0 and matter relative to themselves (see rhs1)
-        # (floored: the rounding noise of Eq. 24 near the start is ~1e-17 per unit s)
-        tw.atol_1[1] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
-        tw.atol_1[2] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
+        _prepare_phase1(rtol, tw)
         args = (tan_theta, B, H, c0, eta_switch, p)
-        # dα/ds ≥ tanθ - μ(H) + ... > 0 at the start; bound s generously, the events stop it
-        s_max = 1e12
+        # s is bounded generously: the events stop the trace (or MAX_STEPS does)
         st, s_end, nfev1, _ = phase1.integrate(
-            0.0, s_max, y0, args, rtol, tw.atol_1, 0.0, math.inf, MAX_STEPS,
-            tw.dir_1, tw.term_1, N_SUB, ws1)
+            0.0, S_MAX, tw.y0_1, args, rtol, tw.atol_1, 0.0, math.inf, MAX_STEPS,
+            tw.dir_1, tw.term_1, N_SUB, tw.ws1)
         if st != 1:
             return TRACE_FAILED, -1, math.nan, math.nan, math.nan, math.nan, nfev1
-        y1 = ws1.y
-        if ws1.info_i[4] == 0:  # INFO_EVENT: the tangency event stopped phase 1
+        y1 = tw.ws1.y
+        if tw.ws1.info_i[4] == 0:  # INFO_EVENT: the tangency event stopped phase 1
             return OK, TANGENT_PHASE1, y1[0], 1.0 - y1[1], y1[3], y1[4], nfev1
-        eta_sw = 1.0 - y1[1]
-        y20 = tw.y0_2
-        y20[0] = y1[0]
-        y20[1] = y1[3]
-        y20[2] = y1[4]
-        tw.atol_2[:] = atol
-        tw.term_2[0] = 1 if c0 != 0.0 else 0
+        u_sw = _prepare_phase2(y1, c0, rtol, tw)
         st2, u_end, nfev2, _ = phase2.integrate(
-            math.sqrt(eta_sw), 0.0, y20, args, rtol, tw.atol_2, 0.0, math.inf, MAX_STEPS,
-            tw.dir_2, tw.term_2, N_SUB, ws2)
-        y2 = ws2.y
+            u_sw, 0.0, tw.y0_2, args, rtol, tw.atol_2, 0.0, math.inf, MAX_STEPS,
+            tw.dir_2, tw.term_2, N_SUB, tw.ws2)
+        y2 = tw.ws2.y
         if st2 == 0:
             return OK, REACHED_SURFACE, y2[0], 0.0, y2[1], y2[2], nfev1 + nfev2
         if st2 == 1:
             return OK, TANGENT_PHASE2, y2[0], u_end * u_end, y2[1], y2[2], nfev1 + nfev2
         return TRACE_FAILED, -1, math.nan, math.nan, math.nan, math.nan, nfev1 + nfev2
+
+    @njit(cache=False)
+    def trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch, tw):
+        """As :func:`trace_line`, keeping both phases' trajectories (for plots).
+
+        Returns ``(status, kind, ts1, ys1, Qs1, us2, ys2, Qs2)``: phase 1 in ``s`` with
+        state ``(ξ, ζ, α, ℓ, area)``, phase 2 in ``u = sqrt(η)`` with ``(ξ, ℓ, area)``
+        (empty when phase 1 ended at a tangency).
+        """
+        e1 = np.empty(0)
+        e2 = np.empty((0, N2))
+        e3 = np.empty((0, N2, 4))
+        if not B < B_max(H, tan_theta, p):
+            return DOES_NOT_RISE, -1, e1, np.empty((0, N1)), np.empty((0, N1, 4)), e1, e2, e3
+        _prepare_phase1(rtol, tw)
+        args = (tan_theta, B, H, c0, eta_switch, p)
+        st, s_end, nfev1, _, ts1, ys1, Qs1 = phase1.integrate_dense(
+            0.0, S_MAX, tw.y0_1, args, rtol, tw.atol_1, 0.0, math.inf, MAX_STEPS,
+            tw.dir_1, tw.term_1, N_SUB, tw.ws1)
+        if st != 1:
+            return TRACE_FAILED, -1, ts1, ys1, Qs1, e1, e2, e3
+        if tw.ws1.info_i[4] == 0:
+            return OK, TANGENT_PHASE1, ts1, ys1, Qs1, e1, e2, e3
+        u_sw = _prepare_phase2(tw.ws1.y, c0, rtol, tw)
+        st2, u_end, nfev2, _, us2, ys2, Qs2 = phase2.integrate_dense(
+            u_sw, 0.0, tw.y0_2, args, rtol, tw.atol_2, 0.0, math.inf, MAX_STEPS,
+            tw.dir_2, tw.term_2, N_SUB, tw.ws2)
+        if st2 == 0:
+            return OK, REACHED_SURFACE, ts1, ys1, Qs1, us2, ys2, Qs2
+        if st2 == 1:
+            return OK, TANGENT_PHASE2, ts1, ys1, Qs1, us2, ys2, Qs2
+        return TRACE_FAILED, -1, ts1, ys1, Qs1, us2, ys2, Qs2
 
     @njit(cache=False)
     def solve_noslip(tan_theta, p, rtol, tw):
@@ -301,7 +336,8 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         return OK, H, Bm, xi, ell, area, nfev
 
     return Kernels(mu, Ymu_Y, J, mu_surface, B_star, B_max, H_crit, H_star,
-                   f_over_eta, rhs1, trace_line, solve_noslip, phase1, phase2, workspaces)
+                   f_over_eta, rhs1, trace_line, trace_line_dense, solve_noslip, phase1,
+                   phase2, workspaces)
 
 
 BUILTIN = make_kernels(builtin_mu, builtin_Ymu_Y, builtin_J, builtin_mu_surface)
@@ -311,6 +347,7 @@ _B_max = BUILTIN.B_max
 _H_star = BUILTIN.H_star
 _trace_line = BUILTIN.trace_line
 _solve_noslip = BUILTIN.solve_noslip
+_trace_line_dense = BUILTIN.trace_line_dense
 _workspaces = BUILTIN.workspaces
 
 
@@ -339,3 +376,17 @@ def builtin_trace_line(tan_theta, B, H, c0, p, rtol, eta_switch):
 @njit(cache=True)
 def builtin_solve_noslip(tan_theta, p, rtol):
     return _solve_noslip(tan_theta, p, rtol, _workspaces())
+
+
+@njit(cache=True)
+def builtin_trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch):
+    return _trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch, _workspaces())
+
+
+@njit(cache=True)
+def builtin_phase_curve(tan_theta, p, psi, B_star_out, B_max_out):
+    """B*(H) and B_max(H) at ``H = exp(-2 ψ)`` for each ψ (Eq. 30, Fig. 4)."""
+    for i in range(psi.shape[0]):
+        H = math.exp(-2.0 * psi[i])
+        B_star_out[i] = _B_star(H, tan_theta, p)
+        B_max_out[i] = _B_max(H, tan_theta, p)
