@@ -13,6 +13,7 @@ import numpy as np
 from . import results as res
 from ._validate import check_number, check_rtol
 from .physics import characteristics as ch
+from .integrate.sampling import sample_trajectory
 from .physics import constant_friction as cf
 from .rheology import CustomLaw, JopLaw, Law
 
@@ -287,10 +288,56 @@ def phase_diagram(theta_deg, psi=None, *, law=None):
             "theta_deg": theta_deg}
 
 
+def inertial_number_equilibrium(theta_deg, *, law=None):
+    """``I_e`` with ``μ(I_e) = tan θ`` (Eq. 34), or NaN outside the law's range."""
+    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+    law = _resolve_law(law)
+    t = math.tan(math.radians(theta_deg))
+    lo, hi = law.tan_range
+    if not lo < t < hi:
+        return math.nan
+    if isinstance(law, JopLaw):
+        return law.I0 * (t - law.mu_s) / (law.mu_2 - t)
+    from scipy.optimize import brentq
+
+    f = lambda I: float(law.mu_of_I(I)) - t  # noqa: E731
+    I_hi = 1.0
+    while f(I_hi) < 0.0:
+        I_hi *= 4.0
+    return brentq(f, 0.0, I_hi, xtol=1e-300, rtol=4 * np.finfo(float).eps)
+
+
+def thin_layer_profile(theta_deg, depth, *, y=None, diameter=0.5e-3, g=9.81, law=None):
+    """Velocity of a uniform layer of depth D on an infinitely wide rough base (Eq. 34).
+
+    .. math::  w(y) = \\frac{2 I_e \\sqrt{g \\cos θ}}{3 d} (D^{3/2} - y^{3/2}),
+               \\quad μ(I_e) = \\tan θ
+
+    (the printed Eq. 34 has an extra factor y, which makes w an area per time;
+    docs/paper-notes.md §4).
+
+    Returns
+    -------
+    dict
+        ``y`` [m], ``w`` [m/s], ``I_e``, ``status`` ("ok" or "no_steady_flow").
+    """
+    D = check_number("depth", depth, positive=True)
+    d = check_number("diameter", diameter, positive=True)
+    g = check_number("g", g, positive=True)
+    I_e = inertial_number_equilibrium(theta_deg, law=law)
+    ys = np.linspace(0.0, D, N_PROFILE) if y is None else np.asarray(y, dtype=float)
+    if ys.ndim != 1 or not np.all(np.isfinite(ys)) or np.any(ys < 0) or np.any(ys > D):
+        raise ValueError("y must be a 1-D array of depths in [0, depth]")
+    if not math.isfinite(I_e):
+        return {"y": ys, "w": np.full_like(ys, np.nan), "I_e": I_e, "status": res.NO_STEADY_FLOW}
+    c = 2.0 * I_e * math.sqrt(g * math.cos(math.radians(theta_deg))) / (3.0 * d)
+    return {"y": ys, "w": c * (D**1.5 - ys**1.5), "I_e": I_e, "status": res.OK}
+
+
 # -------------------------------------------------------------- lines and flow net
 
 
-def bagnold_line(theta_deg, *, law=None, rtol=1e-9):
+def bagnold_line(theta_deg, *, law=None, rtol=1e-9, per_step=8):
     """The Bagnold iso-velocity line from ``(0, 1)``, in units of its own axis depth h.
 
     Every Bagnold iso-line is a scaled copy of it (Sect. 4.2.1); the one from
@@ -302,7 +349,7 @@ def bagnold_line(theta_deg, *, law=None, rtol=1e-9):
         ``x``, ``y`` (arrays, units of h, y downwards), ``alpha`` (the local angle of Eq. 8),
         ``gamma_ratio`` = ``|γ̇| / |φ(h)|`` along the line for the constructed self-similar
         field, ``1 / (x sin α + y cos α)`` — the paper assumes it is 1 (Sect. 4.1) —,
-        and ``H_star``.
+        and ``H_star``, sampled ``per_step`` points per integrator step (dense output).
     """
     theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
     law = _resolve_law(law)
@@ -322,6 +369,8 @@ def bagnold_line(theta_deg, *, law=None, rtol=1e-9):
     st2, kind, ts1, ys1, Qs1, us2, ys2, Qs2 = out
     if st != ch.OK or st2 != ch.OK or kind != ch.REACHED_SURFACE:
         raise RuntimeError(f"Bagnold line trace failed (status {st}, {st2})")
+    _, ys1 = sample_trajectory(ts1, ys1, Qs1, per_step)
+    us2, ys2 = sample_trajectory(us2, ys2, Qs2, per_step)
     eta2 = us2**2
     cos2 = np.array([K.f_over_eta(e, t, 0.5, H, 0.0, p) / K.mu(H * e, p) if e > 0 else
                      t / float(K.mu_surface(p)) for e in eta2])
