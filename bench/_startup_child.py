@@ -1,0 +1,75 @@
+"""Child process of bench_integrator.py: start-up and first-call times.
+
+Run with NUMBA_CACHE_DIR set by the parent (empty for the cold run, the same
+directory again for the warm run).  Prints one JSON line with the times [s],
+each measured from the start of this script (before importing numpy/numba):
+
+* ``import``: ``from granflow_fast.integrate import ...`` done;
+* ``api_first``: the first ``solve_ivp`` result of problem (a) (constant friction,
+  with its terminal event), then ``api_second`` for problem (b) (Arenstorf,
+  another fun: how much is shared);
+* ``kernel_first``: ``make_solver(rhs_inplace, events=(ev,), inplace=True)``,
+  workspace and the first ``S.integrate`` result of problem (a) from Python;
+* ``api_warm`` / ``kernel_warm``: the same calls once more (already compiled).
+"""
+
+import time
+
+T0 = time.perf_counter()
+
+import json  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def since():
+    return time.perf_counter() - T0
+
+
+def main():
+    out = {}
+    import numpy as np
+
+    from granflow_fast import integrate
+
+    import _problems as P
+
+    out["import"] = since()
+    solve_ivp = getattr(integrate, "solve_ivp", None)
+    if solve_ivp is not None:
+        sol = solve_ivp(P.cf_rhs, (0.0, P.CF_S_MAX), np.array(P.CF_Y0), args=(P.CF_R,),
+                        events=P.cf_event, rtol=1e-8, atol=1e-11)
+        out["api_first"] = since()
+        out["api_first_X_t"] = float(sol.y_events[0][0][0])
+        sol = solve_ivp(P.arenstorf_rhs, (0.0, P.AR_T), np.array(P.AR_Y0), args=(P.AR_MU,),
+                        rtol=1e-8, atol=1e-11)
+        out["api_second"] = since()
+        t = time.perf_counter()
+        solve_ivp(P.cf_rhs, (0.0, P.CF_S_MAX), np.array(P.CF_Y0), args=(P.CF_R,),
+                  events=P.cf_event, rtol=1e-8, atol=1e-11)
+        out["api_warm"] = time.perf_counter() - t
+    t_k = since()
+    S = integrate.make_solver(P.cf_rhs_inplace, events=(P.cf_event,), inplace=True)
+    ws = S.workspace(3, 1, 1)
+    y0 = np.array(P.CF_Y0)
+    atol = np.full(3, 1e-11)
+    direction = np.array([1.0])
+    terminal = np.array([1], dtype=np.int64)
+
+    def run():
+        return S.integrate(0.0, P.CF_S_MAX, y0, (P.CF_R,), 1e-8, atol, 0.0, np.inf, 100000,
+                           direction, terminal, 1, ws)
+
+    run()
+    out["kernel_first"] = since()
+    out["kernel_first_from_its_start"] = out["kernel_first"] - t_k
+    t = time.perf_counter()
+    run()
+    out["kernel_warm"] = time.perf_counter() - t
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

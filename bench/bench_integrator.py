@@ -1,0 +1,468 @@
+"""The compiled Dormand–Prince 5(4) integrator against scipy (issue 2 §6).
+
+1. Work-precision through the Python API: ``granflow_fast.integrate.solve_ivp``
+   (fun and events are ``@numba.njit`` functions, scipy's signature) against
+   ``scipy.integrate.solve_ivp`` with ``method="RK45"`` and ``"DOP853"``; scipy is
+   given the ``.py_func`` of the same njit functions, i.e. the plain-Python/numpy
+   source (``np.array([...])`` of ``math`` scalars), the way a scipy user writes it.
+   Problems (``bench/_problems.py``):
+
+   (a) the constant-friction characteristic (de Ryck et al. Eqs. 10–11) to the
+       terminal event α = π/2; error ``|X_t - exact| / exact`` with the exact
+       ``X_t = 1/Λ`` of Eq. 14;
+   (b) the Arenstorf orbit (Hairer–Nørsett–Wanner I, Sect. II.0) over one period;
+       error ``||y(T) - y0||_2``.
+
+   ``rtol = 1e-3 … 1e-12``, ``atol = 1e-3 rtol`` for every method.  Speed-ups are
+   against scipy RK45 measured in the same run, at the same rtol and at equal
+   error (scipy RK45's log-time vs log-error curve interpolated at our error).
+   Target: ≥ 100× at equal error.
+
+2. From njit code, without the Python API: ``make_solver(rhs_inplace, events=...,
+   inplace=True)`` and ``S.integrate`` called in an njit loop of many solves; time
+   per accepted step against 6 evaluations of the same RHS in an njit loop whose
+   input depends on the previous output (nothing can be hoisted or eliminated).
+   Target: step cost ≤ 2 × (6 RHS).
+
+3. Start-up: a fresh process with an empty ``NUMBA_CACHE_DIR`` (compile) and a
+   second one with the same cache (warm), ``bench/_startup_child.py``.
+
+Run: ``PYTHONPATH=src python bench/bench_integrator.py [--skip-startup]``.  Writes
+``bench/results/integrator.md``, ``integrator.json`` and
+``integrator_work_precision.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import scipy.integrate
+from numba import njit
+
+import _common as C
+import _problems as P
+
+RTOLS = [10.0 ** -k for k in range(3, 13)]
+#: atol = ATOL_FACTOR * rtol for every method and component.
+ATOL_FACTOR = 1e-3
+METHODS = ("granflow", "scipy-RK45", "scipy-DOP853")
+PROBLEMS = ("constant-friction", "arenstorf")
+#: Target speed-up at equal error over scipy RK45 (Python API).
+TARGET_SPEEDUP = 100.0
+#: Target of the njit step: time per accepted step / (6 RHS evaluations).
+TARGET_STEP_RATIO = 2.0
+#: rtols of the njit step-cost measurement.
+STEP_RTOLS = (1e-6, 1e-9, 1e-12)
+#: Each njit measurement runs this long per repeat.
+NJIT_REPEAT_SECONDS = 0.2
+#: Event sub-intervals per step in the njit loop (1 = scipy's sign test at step ends).
+N_SUB = 1
+
+
+# ----------------------------------------------------------------------------- part 1
+
+def make_call(problem, method, rtol, solve_ivp_fast):
+    """A zero-argument function doing one solve, and ``extract(sol) -> (nfev, error)``."""
+    atol = ATOL_FACTOR * rtol
+    if problem == "constant-friction":
+        y0 = np.array(P.CF_Y0)
+        exact = P.cf_exact(P.CF_R)
+        span = (0.0, P.CF_S_MAX)
+        args = (P.CF_R,)
+
+        def extract(sol):
+            assert sol.status == 1, (method, rtol, sol.status, sol.message)
+            X_t = sol.y_events[0][0][0]
+            return int(sol.nfev), abs(X_t - exact) / exact
+        if method == "granflow":
+            def call():
+                return solve_ivp_fast(P.cf_rhs, span, y0, args=args, events=P.cf_event,
+                                      rtol=rtol, atol=atol)
+        else:
+            m = method.split("-")[1]
+            fun, ev = P.cf_rhs.py_func, P.cf_event.py_func
+
+            def call():
+                return scipy.integrate.solve_ivp(fun, span, y0, method=m, args=args,
+                                                 events=ev, rtol=rtol, atol=atol)
+    else:
+        y0 = np.array(P.AR_Y0)
+        span = (0.0, P.AR_T)
+        args = (P.AR_MU,)
+
+        def extract(sol):
+            assert sol.status == 0, (method, rtol, sol.status, sol.message)
+            return int(sol.nfev), float(np.linalg.norm(sol.y[:, -1] - y0))
+        if method == "granflow":
+            def call():
+                return solve_ivp_fast(P.arenstorf_rhs, span, y0, args=args, rtol=rtol,
+                                      atol=atol)
+        else:
+            m = method.split("-")[1]
+            fun = P.arenstorf_rhs.py_func
+
+            def call():
+                return scipy.integrate.solve_ivp(fun, span, y0, method=m, args=args,
+                                                 rtol=rtol, atol=atol)
+    return call, extract
+
+
+def part_api(solve_ivp_fast):
+    rows = []
+    for problem in PROBLEMS:
+        for rtol in RTOLS:
+            for method in METHODS:
+                call, extract = make_call(problem, method, rtol, solve_ivp_fast)
+                nfev, err = extract(call())
+                t_min, t_med, n_in, n_rep = C.timeit(call)
+                rows.append(dict(problem=problem, rtol=rtol, method=method, nfev=nfev, err=err,
+                                 t_min=t_min, t_median=t_med, n_inner=n_in, repeats=n_rep))
+                C.print_flush(f"  {problem:17s} {rtol:7.0e} {method:13s} nfev={nfev:6d} "
+                              f"err={err:.2e} t_min={C.fmt_time(t_min)} "
+                              f"t_med={C.fmt_time(t_med)} ({n_rep}x{n_in})")
+    # speed-ups against scipy RK45
+    for r in rows:
+        rk = [x for x in rows if x["problem"] == r["problem"] and x["method"] == "scipy-RK45"]
+        same = next(x for x in rk if x["rtol"] == r["rtol"])
+        r["speedup_same_rtol"] = same["t_min"] / r["t_min"]
+        t_eq, extrap = C.interp_loglog(r["err"], [x["err"] for x in rk], [x["t_min"] for x in rk])
+        r["speedup_equal_err"] = t_eq / r["t_min"]
+        r["equal_err_extrapolated"] = extrap
+    return rows
+
+
+# ----------------------------------------------------------------------------- part 2
+
+def make_solve_loop(integrate):
+    @njit
+    def solve_loop(nrep, t_bound, y0, args, rtol, atol, direction, terminal, n_sub, ws):
+        steps = 0
+        nfev = 0
+        acc = 0.0
+        for _ in range(nrep):
+            st, t, nf, ns = integrate(0.0, t_bound, y0, args, rtol, atol, 0.0, np.inf,
+                                      10_000_000, direction, terminal, n_sub, ws)
+            steps += ns
+            nfev += nf
+            acc += ws.y[0] + st
+        return steps, nfev, acc
+    return solve_loop
+
+
+def make_rhs_loop(rhs):
+    @njit
+    def rhs_chain(nrep, t, y0, args):
+        # The input of each evaluation depends on the previous output (as the stages of
+        # a Runge-Kutta step do): no evaluation can be hoisted, skipped or overlapped.
+        n = y0.shape[0]
+        y = y0.copy()
+        dydt = np.zeros(n)
+        acc = 0.0
+        for _ in range(nrep):
+            for j in range(n):
+                y[j] = y0[j] + 1e-3 * dydt[j]
+            rhs(t, y, dydt, *args)
+            for j in range(n):
+                acc += dydt[j]
+        return acc
+
+    @njit
+    def rhs_indep(nrep, t, y0, args):
+        # Input varied by the loop counter only: evaluations are independent, so the CPU
+        # may overlap them (a lower bound on the RHS cost).
+        n = y0.shape[0]
+        y = y0.copy()
+        dydt = np.zeros(n)
+        acc = 0.0
+        for i in range(nrep):
+            y[0] = y0[0] + 1e-12 * i
+            rhs(t + 1e-12 * i, y, dydt, *args)
+            for j in range(n):
+                acc += dydt[j]
+        return acc
+    return rhs_chain, rhs_indep
+
+
+def _time_njit(fn, *args):
+    """(t_min, t_median) of fn(nrep, *args) / nrep, nrep chosen for NJIT_REPEAT_SECONDS."""
+    fn(1, *args)
+    nrep = 1
+    while True:
+        t = time.perf_counter()
+        fn(nrep, *args)
+        el = time.perf_counter() - t
+        if el > 0.02:
+            break
+        nrep *= 4
+    nrep = max(1, int(nrep * NJIT_REPEAT_SECONDS / el))
+    per = []
+    for _ in range(C.REPEATS):
+        t = time.perf_counter()
+        out = fn(nrep, *args)
+        per.append((time.perf_counter() - t) / nrep)
+    per.sort()
+    return per[0], per[len(per) // 2], nrep, out
+
+
+def part_njit():
+    from granflow_fast.integrate import make_solver
+
+    setups = {
+        "constant-friction": dict(rhs=P.cf_rhs_inplace, events=(P.cf_event,),
+                                  y0=np.array(P.CF_Y0), args=(P.CF_R,), t_bound=P.CF_S_MAX,
+                                  direction=np.array([1.0]),
+                                  terminal=np.array([1], dtype=np.int64),
+                                  # a mid-trajectory state for the RHS loop
+                                  y_rhs=np.array([1.0, 0.5, 1.0])),
+        # the same trace without the event, to the exact tangency s_t: the event's share
+        "constant-friction, no event": dict(
+            rhs=P.cf_rhs_inplace, events=(), y0=np.array(P.CF_Y0), args=(P.CF_R,),
+            t_bound=P.cf_s_t(P.CF_R), direction=np.zeros(0),
+            terminal=np.zeros(0, dtype=np.int64), y_rhs=np.array([1.0, 0.5, 1.0])),
+        "arenstorf": dict(rhs=P.arenstorf_rhs_inplace, events=(), y0=np.array(P.AR_Y0),
+                          args=(P.AR_MU,), t_bound=P.AR_T, direction=np.zeros(0),
+                          terminal=np.zeros(0, dtype=np.int64), y_rhs=np.array(P.AR_Y0)),
+    }
+    rows = []
+    for name, s in setups.items():
+        S = make_solver(s["rhs"], events=s["events"], inplace=True)
+        n = s["y0"].shape[0]
+        ws = S.workspace(n, len(s["events"]), 1)
+        loop = make_solve_loop(S.integrate)
+        chain, indep = make_rhs_loop(s["rhs"])
+        rc_min, rc_med, _, _ = _time_njit(chain, 0.0, s["y_rhs"], s["args"])
+        ri_min, ri_med, _, _ = _time_njit(indep, 0.0, s["y_rhs"], s["args"])
+        for rtol in STEP_RTOLS:
+            atol = np.full(n, ATOL_FACTOR * rtol)
+            steps, nfev, _ = loop(1, s["t_bound"], s["y0"], s["args"], rtol, atol,
+                                  s["direction"], s["terminal"], N_SUB, ws)
+            t_min, t_med, nrep, _ = _time_njit(loop, s["t_bound"], s["y0"], s["args"], rtol,
+                                               atol, s["direction"], s["terminal"], N_SUB, ws)
+            step_min, step_med = t_min / steps, t_med / steps
+
+            # the same solve called from Python (dispatch: unboxing ws, args, arrays)
+            def py_call(s=s, rtol=rtol, atol=atol):
+                return S.integrate(0.0, s["t_bound"], s["y0"], s["args"], rtol, atol, 0.0,
+                                   np.inf, 10_000_000, s["direction"], s["terminal"], N_SUB,
+                                   ws)
+            t_py = C.timeit(py_call)[0]
+            rows.append(dict(problem=name, rtol=rtol, n_steps=int(steps), nfev=int(nfev),
+                             t_solve_min=t_min, t_solve_median=t_med,
+                             step_min=step_min, step_median=step_med,
+                             rhs_chain_min=rc_min, rhs_chain_median=rc_med,
+                             rhs_indep_min=ri_min, rhs_indep_median=ri_med,
+                             ratio=step_min / (6 * rc_min),
+                             ratio_indep=step_min / (6 * ri_min),
+                             ratio_per_trial=(6 * t_min / (nfev - 2)) / (6 * rc_min),
+                             t_solve_from_python=t_py))
+            C.print_flush(f"  njit {name:17s} rtol={rtol:.0e} steps={steps} nfev={nfev} "
+                          f"step={C.fmt_time(step_min)} rhs={C.fmt_time(rc_min)} "
+                          f"(indep {C.fmt_time(ri_min)}) ratio={step_min / (6 * rc_min):.2f}")
+    return rows
+
+
+# ----------------------------------------------------------------------------- part 3
+
+def part_startup():
+    child = str(C.BENCH_DIR / "_startup_child.py")
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="numba_cache_bench_") as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        for label in ("cold", "warm"):
+            t = time.perf_counter()
+            p = subprocess.run([sys.executable, child], env=env, capture_output=True,
+                               text=True, cwd=str(C.ROOT))
+            wall = time.perf_counter() - t
+            if p.returncode != 0:
+                out[label] = {"error": p.stderr[-2000:]}
+                C.print_flush(f"  start-up {label}: FAILED\n{p.stderr[-2000:]}")
+                continue
+            res = json.loads(p.stdout.strip().splitlines()[-1])
+            res["process_wall"] = wall
+            res["cache_files"] = sum(len(f) for _, _, f in os.walk(d))
+            out[label] = res
+            C.print_flush(f"  start-up {label}: {res}")
+    return out
+
+
+# ----------------------------------------------------------------------------- report
+
+def report(api_rows, njit_rows, startup, info, api_note):
+    out = ["## Integrator (`bench/bench_integrator.py`)", "", C.machine_md(info), ""]
+    if api_rows:
+        out += [
+            "### Python API: `granflow_fast.integrate.solve_ivp` vs `scipy.integrate.solve_ivp`",
+            "",
+            "granflow gets `@njit` fun/events; scipy gets their `.py_func` (the same source as "
+            "plain Python/numpy). atol = 1e-3·rtol. Times per solve: min and median over "
+            f"{C.REPEATS} repeats (3 when one solve takes > {C.SLOW_CALL_SECONDS} s) of ≥ "
+            f"{C.MIN_REPEAT_SECONDS} s each after a warm-up. Speed-ups are scipy RK45's t_min "
+            "over this t_min, at the same rtol and at equal error (RK45's log t vs log err "
+            "interpolated at this error; `*` = extrapolated outside RK45's error range). "
+            "(a) error = |X_t − exact|/exact, exact from Eq. 14; (b) error = ‖y(T) − y0‖₂.",
+            ""]
+        for problem in PROBLEMS:
+            out += [f"#### ({'a' if problem == PROBLEMS[0] else 'b'}) {problem}", ""]
+            tab = []
+            for r in api_rows:
+                if r["problem"] != problem:
+                    continue
+                tab.append([problem, f"{r['rtol']:.0e}", r["method"], r["nfev"],
+                            C.fmt_err(r["err"]), C.fmt_time(r["t_min"]),
+                            C.fmt_time(r["t_median"]), C.fmt_ratio(r["speedup_same_rtol"]),
+                            C.fmt_ratio(r["speedup_equal_err"])
+                            + ("*" if r["equal_err_extrapolated"] else "")])
+            out += [C.md_table(["problem", "rtol", "method", "nfev", "error", "t_min",
+                                "t_median", "speed-up vs RK45 (same rtol)",
+                                "speed-up vs RK45 (equal error)"], tab), ""]
+        # target summary
+        out += [f"#### Target: ≥ {TARGET_SPEEDUP:.0f}× faster than scipy RK45 at equal error "
+                "(Python API)", ""]
+        tab = []
+        for problem in PROBLEMS:
+            g = [r for r in api_rows if r["problem"] == problem and r["method"] == "granflow"]
+            inside = [r for r in g if not r["equal_err_extrapolated"]]
+            sp = [r["speedup_equal_err"] for r in inside]
+            npass = sum(s >= TARGET_SPEEDUP for s in sp)
+            sp_same = [r["speedup_same_rtol"] for r in g]
+            tab.append([problem, f"{min(sp):.0f}× – {max(sp):.0f}×" if sp else "–",
+                        f"{npass}/{len(sp)}",
+                        f"{min(sp_same):.0f}× – {max(sp_same):.0f}×",
+                        "PASS" if sp and npass == len(sp) else "FAIL"])
+        out += [C.md_table(["problem", "equal-error speed-up (range over rtols, interpolated "
+                            "points only)", "rtols ≥ 100×", "same-rtol speed-up range",
+                            "target"], tab), ""]
+        # nfev agreement with scipy RK45 (same controller)
+        same = []
+        for problem in PROBLEMS:
+            for rtol in RTOLS:
+                a = next(r for r in api_rows if r["problem"] == problem and r["rtol"] == rtol
+                         and r["method"] == "granflow")
+                b = next(r for r in api_rows if r["problem"] == problem and r["rtol"] == rtol
+                         and r["method"] == "scipy-RK45")
+                same.append((problem, rtol, a["nfev"], b["nfev"]))
+        diff = [s for s in same if s[2] != s[3]]
+        out += ["nfev equal to scipy RK45's (same tableau and controller) in "
+                f"{len(same) - len(diff)}/{len(same)} cases"
+                + ("." if not diff else "; differs in: " + ", ".join(
+                    f"{p} rtol {r:.0e} ({a} vs {b})" for p, r, a, b in diff) + "."), ""]
+    else:
+        out += [f"### Python API: not measured ({api_note})", ""]
+
+    if njit_rows:
+        out += ["### From njit code: cost of one step vs 6 RHS evaluations", "",
+                "`S = make_solver(rhs_inplace, events=..., inplace=True)`; `S.integrate` "
+                f"called in an njit loop of many solves (n_sub = {N_SUB}); time per accepted "
+                "step = loop time / accepted steps (includes rejected trials, the initial-step "
+                "heuristic, event handling and per-solve set-up). RHS cost from an njit loop "
+                "whose input depends on the previous output (\"chained\"); \"independent\" "
+                "varies the input by the loop counter (the CPU can overlap evaluations). "
+                f"Target: step / (6 RHS chained) ≤ {TARGET_STEP_RATIO:.0f}.", ""]
+        tab = []
+        for r in njit_rows:
+            tab.append([r["problem"], f"{r['rtol']:.0e}", r["n_steps"], r["nfev"],
+                        C.fmt_time(r["t_solve_min"]),
+                        f"{C.fmt_time(r['step_min'])} ({C.fmt_time(r['step_median'])})",
+                        f"{C.fmt_time(r['rhs_chain_min'])} ({C.fmt_time(r['rhs_chain_median'])})",
+                        C.fmt_time(r["rhs_indep_min"]),
+                        f"{r['ratio']:.2f}", f"{r['ratio_per_trial']:.2f}",
+                        f"{r['ratio_indep']:.2f}", C.fmt_time(r["t_solve_from_python"]),
+                        "PASS" if r["ratio"] <= TARGET_STEP_RATIO else "FAIL"])
+        out += [C.md_table(["problem", "rtol", "steps", "nfev", "t per solve",
+                            "t per step min (median)", "RHS chained min (median)",
+                            "RHS independent min", "step/(6 RHS chained)",
+                            "trial step/(6 RHS chained)", "step/(6 RHS indep.)",
+                            "t per solve, S.integrate called from Python", "≤ 2"], tab), "",
+                "\"trial step\" divides by all trial steps, (nfev − 2)/6, rejected ones "
+                "included (the 2 are the initial evaluation and the initial-step heuristic). "
+                "The target column judges step/(6 RHS chained).", ""]
+
+    if startup:
+        out += ["### Start-up (fresh processes, `bench/_startup_child.py`)", "",
+                "Times from the start of the child script (before `import numpy`). `cold`: "
+                "empty `NUMBA_CACHE_DIR`; `warm`: a second process with the same cache dir. "
+                "api = `solve_ivp` on (a) then (b); kernel = `make_solver` + `S.integrate` "
+                "from Python on (a).", ""]
+        keys = [("import", "import granflow_fast.integrate"),
+                ("api_first", "first solve_ivp result (a)"),
+                ("api_second", "+ first solve_ivp result (b)"),
+                ("api_warm", "solve_ivp (a) again (warm call)"),
+                ("kernel_first_from_its_start", "make_solver + first S.integrate (a)"),
+                ("kernel_warm", "S.integrate (a) again"),
+                ("process_wall", "whole child process (wall)"),
+                ("cache_files", "files in the cache dir afterwards")]
+        tab = []
+        for k, label in keys:
+            cells = []
+            for mode in ("cold", "warm"):
+                v = startup.get(mode, {}).get(k)
+                if v is None:
+                    cells.append("–")
+                elif k == "cache_files":
+                    cells.append(str(v))
+                else:
+                    cells.append(C.fmt_time(v))
+            tab.append([label] + cells)
+        out += [C.md_table(["", "cold cache (compile)", "warm cache"], tab), ""]
+        for mode in ("cold", "warm"):
+            if "error" in startup.get(mode, {}):
+                out += [f"{mode} run failed:", "```", startup[mode]["error"], "```", ""]
+    return "\n".join(out)
+
+
+def plot(api_rows):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    styles = {"granflow": "o-", "scipy-RK45": "s--", "scipy-DOP853": "^:"}
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for ax, problem in zip(axes, PROBLEMS):
+        for method in METHODS:
+            pts = [(r["t_min"], r["err"]) for r in api_rows
+                   if r["problem"] == problem and r["method"] == method]
+            ax.loglog([t for t, _ in pts], [max(e, 1e-17) for _, e in pts], styles[method],
+                      label=method, ms=4)
+        ax.set_title({"constant-friction": "(a) constant friction, X_t (Eq. 14)",
+                      "arenstorf": "(b) Arenstorf orbit, ‖y(T) − y0‖"}[problem])
+        ax.set_xlabel("time per solve_ivp call [s] (min of repeats)")
+        ax.set_ylabel("error")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(C.RESULTS / "integrator_work_precision.png", dpi=120)
+    plt.close(fig)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--skip-startup", action="store_true",
+                    help="skip the fresh-process compile/start-up measurement")
+    opts = ap.parse_args()
+    info = C.machine_info()
+    C.print_flush(C.machine_md(info))
+    from granflow_fast import integrate
+    solve_ivp_fast = getattr(integrate, "solve_ivp", None)
+    api_note = "" if solve_ivp_fast else "granflow_fast.integrate.solve_ivp is not importable"
+    api_rows = part_api(solve_ivp_fast) if solve_ivp_fast else []
+    njit_rows = part_njit()
+    startup = {} if opts.skip_startup else part_startup()
+    md = report(api_rows, njit_rows, startup, info, api_note)
+    (C.RESULTS / "integrator.md").write_text(md)
+    (C.RESULTS / "integrator.json").write_text(json.dumps(
+        dict(machine=info, api=api_rows, njit=njit_rows, startup=startup), indent=1))
+    if api_rows:
+        plot(api_rows)
+    C.print_flush(md)
+
+
+if __name__ == "__main__":
+    main()
