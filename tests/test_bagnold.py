@@ -10,10 +10,11 @@ import highprec as hp
 import highprec_lines as hpl
 import numpy as np
 import pytest
+from numba import njit
 
 from granflow_fast import api
 from granflow_fast.physics import characteristics as ch
-from granflow_fast.rheology import JopLaw, LinearLaw
+from granflow_fast.rheology import CustomLaw, JopLaw, LinearLaw, builtin_J
 
 SCALARS = ["H_star", "psi_star", "B_max_at_H_star", "h_bagnold", "L_theta", "surface_slope",
            "v_max", "q", "q_paper"]
@@ -102,7 +103,8 @@ def test_B_star_line_reaches_surface_with_zero_dX_ds():
         assert st == ch.OK and kind == ch.REACHED_SURFACE and eta == 0.0
         # dX/ds = F -> 0 at the surface: F/(H η) tends to tanθ (finite), so F = O(η)
         for eta_small in (1e-6, 1e-9):
-            fe = ch.BUILTIN.f_over_eta(eta_small, t, B, H, 0.0, law.params)
+            v = 1 / math.sqrt(H)
+            fe = ch.BUILTIN.f_over_eta(eta_small, t, B * v, v, 0.0, law.params)
             assert fe == pytest.approx(t, rel=1e-2)
 
 
@@ -126,7 +128,7 @@ def test_printed_B_star_does_not_reach_surface():
     B_ours = ch.builtin_B_star(H, t, law.params)
     B_printed = hpl.B_star_printed(H, t, hp.MpJop())
     assert abs(float(B_printed) - B_ours) > 0.1
-    D = -2.0 * ch.BUILTIN.J(H, law.params)
+    D = -2.0 * builtin_J(H, law.params)
     c0 = D / H**2 * (float(B_printed) - B_ours)
     st, kind, *_ = ch.builtin_trace_line(t, float(B_printed), H, c0, law.params, 1e-10, 0.5)
     assert not (st == ch.OK and kind == ch.REACHED_SURFACE)
@@ -142,14 +144,15 @@ def test_dalpha_ds_vanishes_at_B_max():
     dy = np.zeros(5)
     for H in (5.0, 65.0, 1000.0):
         Bm = ch.builtin_B_max(H, t, law.params)
-        rhs(0.0, y, dy, t, Bm, H, 0.0, 0.5, law.params)
+        v = 1 / math.sqrt(H)  # the kernels take β = B v and v = 1/sqrt(H)
+        rhs(0.0, y, dy, t, Bm * v, v, 0.0, 0.5, law.params)
         assert abs(dy[2]) < 1e-14
-        rhs(0.0, y, dy, t, Bm - 1e-3, H, 0.0, 0.5, law.params)
+        rhs(0.0, y, dy, t, (Bm - 1e-3) * v, v, 0.0, 0.5, law.params)
         assert dy[2] > 0
-        rhs(0.0, y, dy, t, Bm + 1e-3, H, 0.0, 0.5, law.params)
+        rhs(0.0, y, dy, t, (Bm + 1e-3) * v, v, 0.0, 0.5, law.params)
         assert dy[2] < 0
         B_printed = float(hpl.B_max_printed(H, t, hp.MpJop()))
-        rhs(0.0, y, dy, t, B_printed, H, 0.0, 0.5, law.params)
+        rhs(0.0, y, dy, t, B_printed * v, v, 0.0, 0.5, law.params)
         assert abs(dy[2]) > 1e-3
 
 
@@ -178,7 +181,7 @@ def test_B_close_to_B_max(delta, rtol):
     Bs = ch.builtin_B_star(H, t, law.params)
     assert Bm < Bs
     B = Bm - delta
-    D = -2.0 * ch.BUILTIN.J(H, law.params)
+    D = -2.0 * builtin_J(H, law.params)
     c0 = D / H**2 * (B - Bs)
     st, kind, xi, eta, ell, area, nfev = ch.builtin_trace_line(t, B, H, c0, law.params, rtol, 0.5)
     assert st == ch.OK and kind in (ch.TANGENT_PHASE1, ch.TANGENT_PHASE2)
@@ -245,3 +248,32 @@ def test_bad_input(kwargs, match):
 def test_bad_law_parameters():
     with pytest.raises(ValueError, match="mu_2 must be > mu_s"):
         api.solve_channel(22.6, wall="no-slip", law=JopLaw(0.5, 0.5))
+
+
+@njit
+def _jop_mu(I, p):
+    return p[0] + (p[1] - p[0]) * I / (p[2] + I)
+
+
+@njit
+def _jop_dmu(I, p):
+    return (p[1] - p[0]) * p[2] / (p[2] + I) ** 2
+
+
+def test_custom_law_generic_path_matches_builtin():
+    # the same Jop law through the generic path (user functions, Jn by Gauss-Kronrod quadrature)
+    custom = CustomLaw(_jop_mu, _jop_dmu, params=(0.38, 0.64, 0.28), I_ref=0.28, mu_inf=0.64)
+    assert custom.tan_range == (0.38, 0.64)
+    for theta in (21.0, 25.0, 32.0):
+        a = api.solve_channel(theta, wall="no-slip", law=custom)
+        b = api.solve_channel(theta, wall="no-slip")
+        assert a.status == "ok"
+        for name in ("H_star", "h_bagnold", "L_theta", "v_max", "q", "B_max_at_H_star"):
+            assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-10), name
+
+
+def test_custom_law_rejects_bad_functions():
+    with pytest.raises(TypeError, match="njit"):
+        CustomLaw(lambda I, p: 0.4, _jop_dmu)
+    with pytest.raises(ValueError, match="dmu_dI > 0"):
+        CustomLaw(_jop_mu, _jop_dmu, params=(0.64, 0.38, 0.28))

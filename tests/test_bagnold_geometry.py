@@ -10,7 +10,7 @@ from scipy.integrate import quad
 
 from granflow_fast import api
 from granflow_fast.physics import characteristics as ch
-from granflow_fast.rheology import JopLaw
+from granflow_fast.rheology import JopLaw, builtin_mu
 
 T22 = math.tan(math.radians(22.6))
 
@@ -53,7 +53,8 @@ def test_surface_slope_from_the_first_integral(theta):
     t = math.tan(math.radians(theta))
     H, _ = ch.builtin_H_star(t, p)
     Y = 1e-20  # μ(Y) = μ2 - Δμ sqrt(Y) + ...: 1e-10 from the limit
-    c = ch.BUILTIN.f_over_eta(Y / H, t, 0.5, H, 0.0, p) / ch.BUILTIN.mu(Y, p)
+    v = 1 / math.sqrt(H)
+    c = ch.BUILTIN.f_over_eta(Y / H, t, 0.5 * v, v, 0.0, p) / builtin_mu(Y, p)
     assert -math.sqrt(1 - c * c) / c == pytest.approx(-math.sqrt((0.64 / t) ** 2 - 1), rel=1e-5)
 
 

@@ -365,15 +365,18 @@ def bagnold_line(theta_deg, *, law=None, rtol=1e-9, per_step=8):
         out = ch.builtin_trace_line_dense(t, 0.5, H, 0.0, p, rtol, ch.ETA_SWITCH)
     else:
         H, st = K.H_star(t, p)
-        out = K.trace_line_dense(t, 0.5, H, 0.0, p, rtol, ch.ETA_SWITCH, K.workspaces())
+        v = 1.0 / math.sqrt(H)
+        out = K.trace_line_dense(t, 0.5 * v, v, 0.0, p, rtol, ch.ETA_SWITCH, K.workspaces())
     st2, kind, ts1, ys1, Qs1, us2, ys2, Qs2 = out
     if st != ch.OK or st2 != ch.OK or kind != ch.REACHED_SURFACE:
         raise RuntimeError(f"Bagnold line trace failed (status {st}, {st2})")
     _, ys1 = sample_trajectory(ts1, ys1, Qs1, per_step)
     us2, ys2 = sample_trajectory(us2, ys2, Qs2, per_step)
     eta2 = us2**2
-    cos2 = np.array([K.f_over_eta(e, t, 0.5, H, 0.0, p) / K.mu(H * e, p) if e > 0 else
-                     t / float(K.mu_surface(p)) for e in eta2])
+    v = 1.0 / math.sqrt(H)
+    I_ref = law.I_ref
+    cos2 = np.array([K.f_over_eta(e, t, 0.5 * v, v, 0.0, p) / K.mu_I(I_ref * v / math.sqrt(e), p)
+                     if e > 0 else t / float(K.mu_surface(p)) for e in eta2])
     x = np.concatenate([ys1[:, 0], ys2[1:, 0]])
     y = np.concatenate([1.0 - ys1[:, 1], eta2[1:]])
     alpha = np.concatenate([ys1[:, 2], np.arccos(np.clip(cos2[1:], -1.0, 1.0))])

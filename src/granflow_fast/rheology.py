@@ -1,12 +1,18 @@
 """Friction laws μ(I) and the integrals of them that the characteristic method needs.
 
 The method of de Ryck et al. (Sect. 4.1) rescales lengths so that the inertial
-number depends on the reduced depth only, ``I = I_ref / sqrt(Y)``; every law is
-therefore used as a function of ``Y``.  The solvers need three functions of ``Y``:
+number depends on the reduced depth only, ``I = I_ref / sqrt(Y)``.  The kernels use
+three functions of ``I`` (all finite from ``I = 0``, deep, to ``I -> ∞``, the surface):
 
-* ``mu(Y)``            the friction coefficient, Eq. 31 for the Jop law;
-* ``Ymu_Y(Y)``         ``Y dμ/dY = -I dμ/dI / 2`` (finite at ``Y = 0`` for the Jop law);
-* ``J(Y)``             ``∫_0^Y Ŷ² dμ/dŶ dŶ``, the integral in Eq. 26 and Eq. 28.
+* ``mu_I(I)``     the friction coefficient (Eq. 31 for the Jop law);
+* ``dmu_I(I)``    ``dμ/dI``;
+* ``Jn_I(I)``     ``J(Y) / Y^{3/2}`` at ``Y = (I_ref / I)²``, where
+  ``J(Y) = ∫_0^Y Ŷ² dμ/dŶ dŶ`` is the integral of Eq. 26 and Eq. 28.
+  ``Jn = -I_ref ∫_0^1 t² μ'(I/t) dt`` is bounded: ``-I_ref μ'(0)/3`` at ``I = 0``.
+
+Working with I rather than Y keeps the deep limit ``Y -> ∞`` (``H -> ∞`` at the
+bottom of the matching zone, Sect. 4.2.2) finite.  Functions of ``Y`` (``mu``,
+``Ymu_Y = Y dμ/dY = -I μ'(I)/2``, ``J``) are kept for the tests and the reference.
 
 Built-in laws are *data*: a float64 array ``p`` whose first entry is a kind code,
 so that one compiled specialisation of every kernel serves all built-in laws and
@@ -44,15 +50,18 @@ SERIES_RTOL = 1e-17
 
 
 @njit(cache=True)
-def jop_G(u):
-    """``G(u) = ∫_0^u t⁴ / (1 + t)² dt`` without cancellation.
+def jop_Gn(u):
+    """``G(u) / u³`` with ``G(u) = ∫_0^u t⁴ / (1 + t)² dt``, without cancellation or overflow.
 
-    Closed form ``u³/3 - u² + 3u + u/(1+u) - 4 log(1+u)`` for ``u >= JOP_SERIES_U``;
-    below, the series ``Σ (-1)^n (n+1) u^(n+5) / (n+5)``.
+    Closed form ``1/3 - r + 3r² + r²/(1+u) - 4 r³ log(1+u)`` (``r = 1/u``) for
+    ``u >= JOP_SERIES_U`` (``1/3`` at ``u = inf``); below, the series
+    ``u² Σ (-1)^n (n+1) u^n / (n+5)``.
     """
     if u >= JOP_SERIES_U:
-        return u * u * u / 3.0 - u * u + 3.0 * u + u / (1.0 + u) - 4.0 * math.log1p(u)
-    u5 = u * u * u * u * u
+        if math.isinf(u):
+            return 1.0 / 3.0
+        r = 1.0 / u
+        return 1.0 / 3.0 - r + 3.0 * r * r + r * r / (1.0 + u) - 4.0 * r * r * r * math.log1p(u)
     total = 0.0
     power = 1.0
     n = 0
@@ -66,40 +75,71 @@ def jop_G(u):
             break
         power *= u
         n += 1
-    return u5 * total
+    return u * u * total
 
 
 @njit(cache=True)
-def builtin_mu(Y, p):
-    """μ(Y) of a built-in law (Eq. 31 for the Jop law)."""
-    if p[0] == KIND_JOP:
-        return p[1] + (p[2] - p[1]) / (math.sqrt(Y) + 1.0)
-    return p[1] + p[2] * p[3] / math.sqrt(Y)
+def jop_G(u):
+    """``G(u) = ∫_0^u t⁴ / (1 + t)² dt`` (see :func:`jop_Gn`)."""
+    return u * u * u * jop_Gn(u)
 
 
 @njit(cache=True)
-def builtin_Ymu_Y(Y, p):
-    """``Y dμ/dY = -(I dμ/dI) / 2`` of a built-in law."""
-    r = math.sqrt(Y)
-    if p[0] == KIND_JOP:
-        return -0.5 * (p[2] - p[1]) * r / ((r + 1.0) * (r + 1.0))
-    return -0.5 * p[2] * p[3] / r
+def builtin_I_ref(p):
+    """The scaling constant ``I_o`` of Sect. 4.1 (``I0`` for the Jop law)."""
+    return p[3]
 
 
 @njit(cache=True)
-def builtin_J(Y, p):
-    """``J(Y) = ∫_0^Y Ŷ² dμ/dŶ dŶ`` (Eq. 26) of a built-in law, in closed form."""
+def builtin_mu_I(I, p):
+    """μ(I) of a built-in law."""
     if p[0] == KIND_JOP:
-        return -(p[2] - p[1]) * jop_G(math.sqrt(Y))
-    return -p[2] * p[3] * Y * math.sqrt(Y) / 3.0
+        return p[1] + (p[2] - p[1]) * I / (p[3] + I)
+    return p[1] + p[2] * I
+
+
+@njit(cache=True)
+def builtin_dmu_I(I, p):
+    """dμ/dI of a built-in law."""
+    if p[0] == KIND_JOP:
+        return (p[2] - p[1]) * p[3] / ((p[3] + I) * (p[3] + I))
+    return p[2]
+
+
+@njit(cache=True)
+def builtin_Jn_I(I, p):
+    """``J(Y) / Y^{3/2}`` at ``Y = (I_ref/I)²``, in closed form."""
+    if p[0] == KIND_JOP:
+        u = math.inf if I == 0.0 else p[3] / I
+        return -(p[2] - p[1]) * jop_Gn(u)
+    return -p[2] * p[3] / 3.0
 
 
 @njit(cache=True)
 def builtin_mu_surface(p):
-    """μ at the free surface, ``Y -> 0`` (``I -> ∞``): μ2 for Jop, +inf for linear."""
+    """μ at the free surface, ``I -> ∞``: μ2 for Jop, +inf for linear."""
     if p[0] == KIND_JOP:
         return p[2]
     return math.inf
+
+
+@njit(cache=True)
+def builtin_mu(Y, p):
+    """μ(Y) = μ(I_ref / sqrt(Y)) (Eq. 31 for the Jop law)."""
+    return builtin_mu_I(p[3] / math.sqrt(Y), p)
+
+
+@njit(cache=True)
+def builtin_Ymu_Y(Y, p):
+    """``Y dμ/dY = -(I dμ/dI) / 2``."""
+    I = p[3] / math.sqrt(Y)
+    return -0.5 * I * builtin_dmu_I(I, p)
+
+
+@njit(cache=True)
+def builtin_J(Y, p):
+    """``J(Y) = ∫_0^Y Ŷ² dμ/dŶ dŶ`` (Eq. 26)."""
+    return Y * math.sqrt(Y) * builtin_Jn_I(p[3] / math.sqrt(Y), p)
 
 
 # ---------------------------------------------------------------------------

@@ -1,34 +1,48 @@
 """Compiled kernels of the μ(I) characteristic method (de Ryck et al., Sect. 4.1).
 
 Everything here is dimensionless and works on plain floats and arrays.  The
-kernels are built by :func:`make_kernels` from three compiled law functions of
-the reduced depth ``Y`` (see :mod:`granflow_fast.rheology`), because numba
-cannot cache a kernel that receives a function as an argument.  The built-in
-laws share one instance, :data:`BUILTIN`, whose entry points are wrapped in
-module-level cached functions at the bottom of this file.
+kernels are built by :func:`make_kernels` from compiled law functions of the
+inertial number (see :mod:`granflow_fast.rheology`), because numba cannot cache
+a kernel that receives a function as an argument.  The built-in laws share one
+instance, :data:`BUILTIN`, whose entry points are wrapped in module-level cached
+functions at the bottom of this file.
 
-Conventions
------------
+Variables
+---------
 An iso-velocity line starts on the axis at ``(X, Y) = (0, H)`` with ``α = 0``.
-Internally lengths are divided by ``H``: ``ξ = X/H``, ``η = Y/H``, so that
-tolerances mean the same thing whether ``H* ~ 1e6`` (``tan θ -> μs``) or
-``H* -> 0`` (``tan θ -> μ2``).
+Lengths are divided by ``H`` (``ξ = X/H = x/h``, ``η = Y/H = y/h``), and the
+line is labelled by
+
+* ``v = 1/sqrt(H) = e^ψ`` (Eqs. 29–30), so that the axis inertial number is
+  ``I_H = I_ref v`` and the local one ``I = I_ref v / sqrt(η)``;
+* ``β = B v`` instead of ``B`` (Eq. 21).
+
+In these variables Eqs. 22–24 read
+
+.. math::
+
+    dξ/ds = μ η \\cos α,\\quad dη/ds = -μ η \\sin α,\\quad
+    dα/ds = \\tan θ - μ \\cos α - β I_{ref} \\sqrt{η}\\, μ'(I) + \\tfrac12 I μ'(I) \\cos α,
+
+and the first integral (Eq. 26) ``F/H = c0 + η tan θ + 2 β η^{3/2} Jn(I)`` with
+``c0 = F(0)/H = μ(I_H) - tan θ - 2 β Jn(I_H)``.  Everything stays finite in the
+deep limit ``H -> ∞`` (``v -> 0``, ``B -> -∞`` at fixed β) that ends the matching
+zone (Sect. 4.2.2); with ``B`` and ``H`` the terms would cancel.
 
 The trace has two phases (see ``docs/stability.md``):
 
 1. Eqs. 22–24 in the parameter ``s`` from the axis until ``α = π/2`` (wall
    tangency) or ``η = eta_switch``.  Near the start the first integral is
    singular (``dY/ds = 0``) but Eqs. 22–24 are regular.
-2. Below ``η = eta_switch``, the first integral (Eqs. 26–27) replaces the
-   α-equation, with ``u = sqrt(η)`` as the independent variable:
-   ``dξ/du = -2u f / sqrt(g² - f²)``, ``f = F/H``, ``g = μ(Y) η``.  Integrating
+2. Below ``η = eta_switch``, the first integral replaces the α-equation, with
+   ``u = sqrt(η)`` as the independent variable:
+   ``dξ/du = -2u f / sqrt(g² - f²)``, ``f = F/(Hη)``... (see ``rhs2``).  Integrating
    Eq. 24 forward instead amplifies an error δ in the first integral like
    ``δ / Y`` and turns the line back at ``Y ~ δ / μ(0)``; the first integral has
    no such instability and reaches the surface exactly.
 
-``F(Y) = F(0) + Y tan θ + (2B/H) J(Y)`` with ``F(0)/H = c0``; for a line that
-reaches the free surface (``B = B*(H)``) ``c0 = 0`` exactly, which removes the
-cancellation between the terms of Eq. 26 as printed.
+A line that reaches the free surface has ``β = β*`` and ``c0 = 0`` exactly, which
+removes the cancellation between the terms of Eq. 26 as printed.
 """
 
 from __future__ import annotations
@@ -41,7 +55,8 @@ from numba import njit
 
 from .._numerics.roots import CONVERGED, make_brentq
 from ..integrate import make_solver
-from ..rheology import builtin_J, builtin_mu, builtin_mu_surface, builtin_Ymu_Y
+from ..rheology import (builtin_dmu_I, builtin_I_ref, builtin_Jn_I, builtin_mu_I,
+                        builtin_mu_surface)
 
 HALF_PI = 0.5 * math.pi
 
@@ -55,7 +70,8 @@ MAX_STEPS = 100_000
 S_MAX = 1e12
 #: Absolute tolerance of the traces relative to rtol (states are O(1) after scaling by H).
 ATOL_FACTOR = 1e-3
-#: ... and of ζ = 1 - η and α in phase 1, which must be resolved relative to themselves.
+#: ... and of ζ = 1 - η and α in phase 1, which must be resolved relative to themselves,
+#: floored because the rounding noise of Eq. 24 near the start is ~1e-17 per unit s.
 ATOL_SMALL = 1e-10
 ATOL_FLOOR = 1e-16
 
@@ -64,15 +80,15 @@ REACHED_SURFACE = 0
 TANGENT_PHASE1 = 1
 TANGENT_PHASE2 = 2
 
-# Kernel status codes (shared by the H* solver and the trace)
+# Kernel status codes
 OK = 0
 NO_STEADY_FLOW = 1
 ROOT_FAILED = -10
 TRACE_FAILED = -11
-#: B >= B_max(H): dα/ds <= 0 at the start, the line bends down (Eq. 25)
+#: β >= β_max: dα/ds <= 0 at the start, the line bends down (Eq. 25)
 DOES_NOT_RISE = -12
 
-N1 = 5  # phase-1 state: xi, eta, alpha, ell, area
+N1 = 5  # phase-1 state: xi, zeta = 1 - eta, alpha, ell, area
 N2 = 3  # phase-2 state: xi, ell, area
 
 #: Preallocated arrays of one trace: the two integrator workspaces and their inputs.
@@ -80,126 +96,145 @@ TraceWork = namedtuple("TraceWork", "ws1 ws2 y0_1 atol_1 dir_1 term_1 y0_2 atol_
 
 Kernels = namedtuple(
     "Kernels",
-    "mu Ymu_Y J mu_surface B_star B_max H_crit H_star f_over_eta rhs_char trace_line "
-    "trace_line_dense solve_noslip phase1 phase2 workspaces",
+    "mu_I dmu_I Jn_I mu_surface I_ref beta_star beta_max B_star B_max I_eq v_star H_star "
+    "f_over_eta rhs_char trace_line trace_line_dense solve_noslip phase1 phase2 workspaces",
 )
 
 
-def make_kernels(mu, Ymu_Y, J, mu_surface):
+def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
     """Build the compiled kernels for one family of laws.
 
     Parameters
     ----------
-    mu, Ymu_Y, J : njit functions ``(Y, p) -> float``
-        ``μ(Y)``, ``Y dμ/dY`` and ``J(Y) = ∫_0^Y Ŷ² μ_Y dŶ``.
+    mu_I, dmu_I, Jn_I : njit functions ``(I, p) -> float``
+        ``μ(I)``, ``dμ/dI`` and ``J(Y)/Y^{3/2}`` at ``Y = (I_ref/I)²``.
     mu_surface : njit function ``(p) -> float``
-        ``μ(Y -> 0)``, possibly ``inf``.
+        ``μ(I -> ∞)``, possibly ``inf``.
+    I_ref : njit function ``(p) -> float``
+        The scaling constant of Sect. 4.1.
     """
 
     # ----------------------------------------------------------------- scalars
     @njit(cache=False)
+    def beta_star(v, tan_theta, p):
+        """β* = v B*: the line from depth ``H = 1/v²`` reaches the surface (corrected Eq. 28)."""
+        I_H = I_ref(p) * v
+        return (mu_I(I_H, p) - tan_theta) / (2.0 * Jn_I(I_H, p))
+
+    @njit(cache=False)
+    def beta_max(v, tan_theta, p):
+        """β_max = v B_max: ``dα/ds > 0`` at the start iff β < β_max (corrected Eq. 25)."""
+        Ir = I_ref(p)
+        I_H = Ir * v
+        d = dmu_I(I_H, p)
+        return (tan_theta - mu_I(I_H, p) + 0.5 * I_H * d) / (Ir * d)
+
+    @njit(cache=False)
     def B_star(H, tan_theta, p):
-        """B* of the corrected Eq. 28: ``H² (tan θ - μ(H)) / (-2 J(H))``."""
-        return H * H * (tan_theta - mu(H, p)) / (-2.0 * J(H, p))
+        """``B*(H) = H² (tan θ - μ(H)) / ∫_0^H Y I μ'(I) dY`` (Eq. 28 with the factor I)."""
+        v = 1.0 / math.sqrt(H)
+        return beta_star(v, tan_theta, p) / v
 
     @njit(cache=False)
     def B_max(H, tan_theta, p):
-        """B_max of the corrected Eq. 25: ``1/2 + (tan θ - μ(H)) / (-2 H μ_Y(H))``."""
-        return 0.5 + (tan_theta - mu(H, p)) / (-2.0 * Ymu_Y(H, p))
+        """``B_max(H) = 1/2 + (tan θ - μ) / (I μ'(I))`` at ``I = I_ref/sqrt(H)`` (Eq. 25 with I)."""
+        I = I_ref(p) / math.sqrt(H)
+        return 0.5 + (tan_theta - mu_I(I, p)) / (I * dmu_I(I, p))
 
     @njit(cache=False)
-    def _mu_minus(z, args):
-        return mu(math.exp(z), args[1]) - args[0]
+    def _mu_minus(I, args):
+        return mu_I(I, args[1]) - args[0]
 
     brent_mu = make_brentq(_mu_minus)
 
     @njit(cache=False)
-    def H_crit(tan_theta, p):
-        """Depth where ``μ(H_c) = tan θ`` (below it B* < 0).  Returns (H_c, status)."""
-        if not (tan_theta < mu_surface(p)):
+    def I_eq(tan_theta, p):
+        """``I_e`` with ``μ(I_e) = tan θ`` (Eq. 34).  Returns (I_e, status)."""
+        if not (mu_I(0.0, p) < tan_theta < mu_surface(p)):
             return math.nan, NO_STEADY_FLOW
-        z_lo = 0.0
-        z_hi = 0.0
-        # μ decreases with Y: find z_lo with μ > tanθ and z_hi with μ < tanθ
+        hi = I_ref(p)
         k = 0
-        while mu(math.exp(z_lo), p) <= tan_theta:
-            z_lo -= 2.0
+        while mu_I(hi, p) <= tan_theta:
+            hi *= 4.0
             k += 1
-            if k > 400:
+            if k > 600:
                 return math.nan, NO_STEADY_FLOW
-        k = 0
-        while mu(math.exp(z_hi), p) >= tan_theta:
-            z_hi += 2.0
-            k += 1
-            if k > 400:
-                return math.nan, NO_STEADY_FLOW
-        z, st, _ = brent_mu(z_lo, z_hi, (tan_theta, p), 0.0, 4e-16)
+        I, st, _ = brent_mu(0.0, hi, (tan_theta, p), 0.0, 4e-16)
         if st != CONVERGED:
             return math.nan, ROOT_FAILED
-        return math.exp(z), OK
+        return I, OK
 
     @njit(cache=False)
-    def _two_bstar_minus_one(z, args):
-        return 2.0 * B_star(math.exp(z), args[0], args[1]) - 1.0
+    def _fixed_point(I, args):
+        # β*(v) = v/2  <=>  μ(I_H) - tanθ - Jn(I_H) I_H / I_ref = 0
+        p = args[1]
+        return mu_I(I, p) - args[0] - Jn_I(I, p) * I / I_ref(p)
 
-    brent_bstar = make_brentq(_two_bstar_minus_one)
+    brent_fp = make_brentq(_fixed_point)
+
+    @njit(cache=False)
+    def v_star(tan_theta, p):
+        """The fixed point of Eq. 30 as ``v* = e^{ψ*} = 1/sqrt(H*)``.  Returns (v*, status).
+
+        The axis inertial number ``I_H = I_ref v*`` lies in ``(0, I_e)``: ``μ(I_H) < tan θ``
+        since J < 0.
+        """
+        I_e, st = I_eq(tan_theta, p)
+        if st != OK:
+            return math.nan, st
+        I, st, _ = brent_fp(0.0, I_e, (tan_theta, p), 0.0, 4e-16)
+        if st != CONVERGED:
+            return math.nan, ROOT_FAILED
+        return I / I_ref(p), OK
 
     @njit(cache=False)
     def H_star(tan_theta, p):
-        """The fixed point of Eq. 30, ``B*(H*) = 1/2``.  Returns (H*, status)."""
-        Hc, st = H_crit(tan_theta, p)
+        """``H*`` with ``B*(H*) = 1/2``.  Returns (H*, status)."""
+        v, st = v_star(tan_theta, p)
         if st != OK:
             return math.nan, st
-        z_lo = math.log(Hc)
-        z_hi = z_lo + 1.0
-        k = 0
-        while _two_bstar_minus_one(z_hi, (tan_theta, p)) <= 0.0:
-            z_lo = z_hi
-            z_hi += 1.0
-            k += 1
-            if k > 400:
-                return math.nan, ROOT_FAILED
-        z, st, _ = brent_bstar(z_lo, z_hi, (tan_theta, p), 0.0, 4e-16)
-        if st != CONVERGED:
-            return math.nan, ROOT_FAILED
-        return math.exp(z), OK
+        return 1.0 / (v * v), OK
 
     # ---------------------------------------------------------- phase 1 (Eqs 22–24)
     @njit(cache=False)
-    def rhs1(s, y, dydt, tan_theta, B, H, c0, eta_switch, p):
+    def rhs1(s, y, dydt, tan_theta, beta, v, c0, eta_switch, p):
         # state (ξ, ζ = 1 - η, α, ℓ, area): ζ rather than η keeps the small depth change near
-        # the start to full relative precision (matters when B -> B_max, where the line runs
+        # the start to full relative precision (matters when β -> β_max, where the line runs
         # nearly horizontally for a long way)
         eta = 1.0 - y[1]
-        Y = H * eta
-        m = mu(Y, p)
-        ym = Ymu_Y(Y, p)
+        se = math.sqrt(eta)
+        Ir = I_ref(p)
+        I = Ir * v / se
+        m = mu_I(I, p)
+        d = dmu_I(I, p)
         ca = math.cos(y[2])
         sa = math.sin(y[2])
-        dydt[0] = ca * m * eta                                   # Eq. 22 / H
-        dydt[1] = sa * m * eta                                   # -Eq. 23 / H
-        dydt[2] = tan_theta - m * ca + ym * (2.0 * B * eta - ca)  # Eq. 24
-        dydt[3] = m * eta                                        # arc length / H
-        dydt[4] = y[0] * sa * m * eta                            # ∫ ξ dη (area / H²)
+        dydt[0] = ca * m * eta                                               # Eq. 22 / H
+        dydt[1] = sa * m * eta                                               # -Eq. 23 / H
+        dydt[2] = tan_theta - m * ca - beta * Ir * se * d + 0.5 * I * d * ca  # Eq. 24
+        dydt[3] = m * eta                                                    # arc length / H
+        dydt[4] = y[0] * sa * m * eta                                        # ∫ ξ dη
 
     @njit(cache=False)
-    def ev_tangent(s, y, tan_theta, B, H, c0, eta_switch, p):
+    def ev_tangent(s, y, tan_theta, beta, v, c0, eta_switch, p):
         return y[2] - HALF_PI
 
     @njit(cache=False)
-    def ev_switch(s, y, tan_theta, B, H, c0, eta_switch, p):
+    def ev_switch(s, y, tan_theta, beta, v, c0, eta_switch, p):
         return (1.0 - y[1]) - eta_switch
 
     phase1 = make_solver(rhs1, events=(ev_tangent, ev_switch), inplace=True)
 
     # ------------------------------------------------- phase 2 (Eqs 26–27, u = √η)
     @njit(cache=False)
-    def f_over_eta(eta, tan_theta, B, H, c0, p):
+    def f_over_eta(eta, tan_theta, beta, v, c0, p):
         """``F / (H η)`` from Eq. 26 in the cancellation-free form (η > 0)."""
-        return c0 / eta + tan_theta + 2.0 * B * J(H * eta, p) / (H * H * eta)
+        se = math.sqrt(eta)
+        I = I_ref(p) * v / se
+        return c0 / eta + tan_theta + 2.0 * beta * se * Jn_I(I, p)
 
     @njit(cache=False)
-    def rhs2(u, y, dydt, tan_theta, B, H, c0, eta_switch, p):
+    def rhs2(u, y, dydt, tan_theta, beta, v, c0, eta_switch, p):
         if u == 0.0:
             # every derivative carries a factor u; f/G has a finite limit
             dydt[0] = 0.0
@@ -207,18 +242,18 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
             dydt[2] = 0.0
             return
         eta = u * u
-        fe = f_over_eta(eta, tan_theta, B, H, c0, p)
-        ge = mu(H * eta, p)
+        fe = f_over_eta(eta, tan_theta, beta, v, c0, p)
+        ge = mu_I(I_ref(p) * v / u, p)
         Ge = math.sqrt((ge - fe) * (ge + fe))
         dydt[0] = -2.0 * u * fe / Ge
         dydt[1] = -2.0 * u * ge / Ge
         dydt[2] = -2.0 * u * y[0]
 
     @njit(cache=False)
-    def ev_f(u, y, tan_theta, B, H, c0, eta_switch, p):
+    def ev_f(u, y, tan_theta, beta, v, c0, eta_switch, p):
         if u == 0.0:
             return c0
-        return u * u * f_over_eta(u * u, tan_theta, B, H, c0, p)
+        return u * u * f_over_eta(u * u, tan_theta, beta, v, c0, p)
 
     phase2 = make_solver(rhs2, events=(ev_f,), inplace=True)
 
@@ -231,11 +266,8 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
 
     @njit(cache=False)
     def _prepare_phase1(rtol, tw):
-        y0 = tw.y0_1
-        y0[:] = 0.0
+        tw.y0_1[:] = 0.0
         tw.atol_1[:] = rtol * ATOL_FACTOR
-        # ζ and α start at 0 and matter relative to themselves (see rhs1); floored because
-        # the rounding noise of Eq. 24 near the start is ~1e-17 per unit s
         tw.atol_1[1] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
         tw.atol_1[2] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
 
@@ -251,20 +283,21 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         return math.sqrt(1.0 - y1[1])
 
     @njit(cache=False)
-    def trace_line(tan_theta, B, H, c0, p, rtol, eta_switch, tw):
-        """Trace one iso-velocity line from ``(0, H)``.
+    def trace_line(tan_theta, beta, v, c0, p, rtol, eta_switch, tw):
+        """Trace one iso-velocity line from the axis.
 
-        Returns ``(status, kind, xi, eta, ell, area, nfev)`` where ``xi = X/H`` and
-        ``eta = Y/H`` at the end (the surface or the wall-tangency point),
-        ``ell`` the arc length / H and ``area = ∫ ξ dη`` from the end up to the
-        start depth.  ``kind`` is REACHED_SURFACE, TANGENT_PHASE1 or TANGENT_PHASE2.
-        A line that reaches the surface must have ``c0 = 0``.
+        Parameters are ``β = B v``, ``v = 1/sqrt(H)`` and ``c0 = F(0)/H`` (0 exactly for a
+        line that reaches the surface, ``β = β*``).
+
+        Returns ``(status, kind, xi, eta, ell, area, nfev)`` where ``xi = x/h`` and
+        ``eta = y/h`` at the end (the surface or the wall-tangency point), ``ell`` the
+        arc length / h and ``area = ∫ ξ dη`` from the end up to the start depth.
+        ``kind`` is REACHED_SURFACE, TANGENT_PHASE1 or TANGENT_PHASE2.
         """
-        if not B < B_max(H, tan_theta, p):
+        if not beta < beta_max(v, tan_theta, p):
             return DOES_NOT_RISE, -1, math.nan, math.nan, math.nan, math.nan, 0
         _prepare_phase1(rtol, tw)
-        args = (tan_theta, B, H, c0, eta_switch, p)
-        # s is bounded generously: the events stop the trace (or MAX_STEPS does)
+        args = (tan_theta, beta, v, c0, eta_switch, p)
         st, s_end, nfev1, _ = phase1.integrate(
             0.0, S_MAX, tw.y0_1, args, rtol, tw.atol_1, 0.0, math.inf, MAX_STEPS,
             tw.dir_1, tw.term_1, N_SUB, tw.ws1)
@@ -285,7 +318,7 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         return TRACE_FAILED, -1, math.nan, math.nan, math.nan, math.nan, nfev1 + nfev2
 
     @njit(cache=False)
-    def trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch, tw):
+    def trace_line_dense(tan_theta, beta, v, c0, p, rtol, eta_switch, tw):
         """As :func:`trace_line`, keeping both phases' trajectories (for plots).
 
         Returns ``(status, kind, ts1, ys1, Qs1, us2, ys2, Qs2)``: phase 1 in ``s`` with
@@ -295,10 +328,10 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         e1 = np.empty(0)
         e2 = np.empty((0, N2))
         e3 = np.empty((0, N2, 4))
-        if not B < B_max(H, tan_theta, p):
+        if not beta < beta_max(v, tan_theta, p):
             return DOES_NOT_RISE, -1, e1, np.empty((0, N1)), np.empty((0, N1, 4)), e1, e2, e3
         _prepare_phase1(rtol, tw)
-        args = (tan_theta, B, H, c0, eta_switch, p)
+        args = (tan_theta, beta, v, c0, eta_switch, p)
         st, s_end, nfev1, _, ts1, ys1, Qs1 = phase1.integrate_dense(
             0.0, S_MAX, tw.y0_1, args, rtol, tw.atol_1, 0.0, math.inf, MAX_STEPS,
             tw.dir_1, tw.term_1, N_SUB, tw.ws1)
@@ -321,26 +354,28 @@ def make_kernels(mu, Ymu_Y, J, mu_surface):
         """The no-slip Bagnold zone (Sect. 4.2.1) in scaled variables.
 
         Returns ``(status, H*, B_max(H*), xi_s, ell, area, nfev)``: the fixed point, the
-        Bagnold line's surface abscissa ``X_s / H*``, its half arc length / H* and the
-        area ``∫ ξ dη`` under it.
+        Bagnold line's surface abscissa ``X_s / H* = a / h_B``, its half arc length / h and
+        the area ``∫ ξ dη`` under it.
         """
-        H, st = H_star(tan_theta, p)
+        v, st = v_star(tan_theta, p)
         if st != OK:
-            return st, H, math.nan, math.nan, math.nan, math.nan, 0
-        Bm = B_max(H, tan_theta, p)
-        # B = 1/2 = B*(H*) to rounding, so F(0) = 0: c0 = 0 exactly (Eq. 26 without cancellation)
-        st, kind, xi, eta, ell, area, nfev = trace_line(tan_theta, 0.5, H, 0.0, p, rtol,
+            return st, math.nan, math.nan, math.nan, math.nan, math.nan, 0
+        H = 1.0 / (v * v)
+        Bm = beta_max(v, tan_theta, p) / v
+        # B = 1/2 = B*(H*) to rounding, so F(0) = 0: c0 = 0 exactly
+        st, kind, xi, eta, ell, area, nfev = trace_line(tan_theta, 0.5 * v, v, 0.0, p, rtol,
                                                         ETA_SWITCH, tw)
         if st != OK or kind != REACHED_SURFACE:
             return TRACE_FAILED, H, Bm, math.nan, math.nan, math.nan, nfev
         return OK, H, Bm, xi, ell, area, nfev
 
-    return Kernels(mu, Ymu_Y, J, mu_surface, B_star, B_max, H_crit, H_star,
-                   f_over_eta, rhs1, trace_line, trace_line_dense, solve_noslip, phase1,
-                   phase2, workspaces)
+    return Kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref, beta_star, beta_max, B_star, B_max,
+                   I_eq, v_star, H_star, f_over_eta, rhs1, trace_line, trace_line_dense,
+                   solve_noslip, phase1, phase2, workspaces)
 
 
-BUILTIN = make_kernels(builtin_mu, builtin_Ymu_Y, builtin_J, builtin_mu_surface)
+BUILTIN = make_kernels(builtin_mu_I, builtin_dmu_I, builtin_Jn_I, builtin_mu_surface,
+                       builtin_I_ref)
 
 _B_star = BUILTIN.B_star
 _B_max = BUILTIN.B_max
@@ -352,6 +387,7 @@ _workspaces = BUILTIN.workspaces
 
 
 # Module-level cached entry points for the built-in laws -------------------------
+# (The (B, H) forms convert to (β, v) = (B/sqrt(H), 1/sqrt(H)); c0 = F(0)/H is the same.)
 
 @njit(cache=True)
 def builtin_B_star(H, tan_theta, p):
@@ -370,17 +406,19 @@ def builtin_H_star(tan_theta, p):
 
 @njit(cache=True)
 def builtin_trace_line(tan_theta, B, H, c0, p, rtol, eta_switch):
-    return _trace_line(tan_theta, B, H, c0, p, rtol, eta_switch, _workspaces())
+    v = 1.0 / math.sqrt(H)
+    return _trace_line(tan_theta, B * v, v, c0, p, rtol, eta_switch, _workspaces())
+
+
+@njit(cache=True)
+def builtin_trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch):
+    v = 1.0 / math.sqrt(H)
+    return _trace_line_dense(tan_theta, B * v, v, c0, p, rtol, eta_switch, _workspaces())
 
 
 @njit(cache=True)
 def builtin_solve_noslip(tan_theta, p, rtol):
     return _solve_noslip(tan_theta, p, rtol, _workspaces())
-
-
-@njit(cache=True)
-def builtin_trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch):
-    return _trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch, _workspaces())
 
 
 @njit(cache=True)
