@@ -20,6 +20,9 @@ from .rheology import CustomLaw, JopLaw, Law
 #: Default relative tolerance of the physics solves: every scalar is then within
 #: 1e-8 relative of the high-precision computation (tests/test_bagnold.py).
 DEFAULT_RTOL = 1e-10
+#: Default outer tolerance of the rough-wall march: h_max, v_max, q and w_wall_surface are
+#: then within 1e-6 relative of the independent quadrature computation (tests/test_matching.py).
+DEFAULT_RTOL_ROUGH = 1e-7
 #: Points of the returned centre-line profile.
 N_PROFILE = 201
 
@@ -125,7 +128,7 @@ def _resolve_law(law):
 
 
 def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None,
-                  wall="rough", rtol=DEFAULT_RTOL):
+                  wall="rough", rtol=None, profiles=True):
     """Steady flow down a channel of half-width ``a`` (de Ryck et al., Sect. 4.2).
 
     Parameters
@@ -143,8 +146,12 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     wall : {"rough", "no-slip"}
         ``"no-slip"``: the Bagnold zone only, with a no-slip wall (Sect. 4.2.1, App. B).
         ``"rough"``: with the wall-slip matching zone (Sect. 4.2.2).
-    rtol : float
-        Relative tolerance of the traces and root finders.
+    rtol : float, optional
+        Relative tolerance.  No-slip: of the traces and root finders (default 1e-10).
+        Rough: of the outer march in ln h; the line traces run at ``rtol/100`` (default 1e-7).
+    profiles : bool
+        Also return the velocity profiles on the axis and on the wall (rough wall: a few
+        extra shootings).
 
     Returns
     -------
@@ -164,14 +171,12 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     a = check_number("half_width", half_width, positive=True)
     d = check_number("diameter", diameter, positive=True)
     g = check_number("g", g, positive=True)
-    rtol = check_rtol(rtol)
     law = _resolve_law(law)
     if wall not in _WALLS:
         raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
-    if wall == "rough":
-        raise NotImplementedError(
-            "wall='rough' (the wall-slip matching zone, Sect. 4.2.2) is not implemented yet; "
-            "use wall='no-slip'")
+    if rtol is None:
+        rtol = DEFAULT_RTOL if wall == "no-slip" else DEFAULT_RTOL_ROUGH
+    rtol = check_rtol(rtol, lo=1e-13 if wall == "no-slip" else 1e-11, hi=1e-3)
     tan_theta = math.tan(math.radians(theta_deg))
     K, builtin = _kernels_for(law)
     p = law.params
@@ -186,10 +191,12 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
                      "no steady flow (Sect. 4.2)"),
             H_star=nan, psi_star=nan, B_max_at_H_star=nan, h_bagnold=nan, h_bagnold_over_a=nan,
             L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=0, **common)
+    # the rough-wall march traces its lines at rtol/100; so does its Bagnold part
+    rtol_ns = rtol if wall == "no-slip" else rtol * 1e-2
     if builtin:
-        out = ch.builtin_solve_noslip(tan_theta, p, rtol)
+        out = ch.builtin_solve_noslip(tan_theta, p, rtol_ns)
     else:
-        out = K.solve_noslip(tan_theta, p, rtol, K.workspaces())
+        out = K.solve_noslip(tan_theta, p, rtol_ns, K.workspaces())
     st, H, Bm, xi_s, ell, area, nfev = out
     if st != ch.OK:
         status = res.NO_STEADY_FLOW if st == ch.NO_STEADY_FLOW else res.FAILED
@@ -204,7 +211,7 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     L_theta = ell / xi_s
     # invariant: the half line is longer than its chord from (0, H) to (X_s, 0)
     chord = math.hypot(xi_s, 1.0)
-    if not ell >= chord * (1.0 - 1e3 * rtol):
+    if not ell >= chord * (1.0 - 1e3 * rtol_ns):
         return res.ChannelResult(
             status=res.FAILED, message=f"invariant violated: arc {ell!r} < chord {chord!r}",
             H_star=H, psi_star=nan, B_max_at_H_star=Bm, h_bagnold=nan, h_bagnold_over_a=nan,
@@ -218,6 +225,11 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     v_max = 2.0 / 3.0 * C * h_b**1.5
     q_paper = C * L_theta * h_b**2.5 / 7.0
     q = q_paper * 2.0 * area / (xi_s * L_theta)
+    if wall == "rough":
+        return _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common,
+                            dict(H_star=H, psi_star=-0.5 * math.log(H), B_max_at_H_star=Bm,
+                                 h_bagnold=h_b, h_bagnold_over_a=hb_over_a, L_theta=L_theta,
+                                 surface_slope=slope, q_paper=q_paper))
     hs = np.linspace(0.0, h_b, N_PROFILE)
     ws = 2.0 / 3.0 * C * (h_b**1.5 - hs**1.5)
     return res.ChannelResult(
@@ -332,6 +344,64 @@ def thin_layer_profile(theta_deg, depth, *, y=None, diameter=0.5e-3, g=9.81, law
         return {"y": ys, "w": np.full_like(ys, np.nan), "I_e": I_e, "status": res.NO_STEADY_FLOW}
     c = 2.0 * I_e * math.sqrt(g * math.cos(math.radians(theta_deg))) / (3.0 * d)
     return {"y": ys, "w": c * (D**1.5 - ys**1.5), "I_e": I_e, "status": res.OK}
+
+
+_ROUGH_MESSAGES = {
+    -20: "the wall-tangency shooting failed to bracket or converge",
+    -21: "no iso-line from this depth can be tangent to the wall",
+    -22: "the outer march in ln h did not reach the end of the flow (v -> 0)",
+}
+
+
+def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, bagnold):
+    """Rough wall (Sect. 4.2.2): the matching zone by nested shooting; see physics.matching."""
+    from .physics import matching as mz
+
+    p = law.params
+    if builtin:
+        out = mz.builtin_solve_rough(tan_theta, p, rtol, profiles)
+    else:
+        if getattr(law, "matching", None) is None:
+            law.matching = mz.make_matching(K)
+        out = law.matching.solve_rough(tan_theta, p, rtol, profiles)
+    st, v0, z_B, xi_s, a_B, z_max, W_max, Q_max, n_outer, nfev, n_shoot, zs, ys, Qs = out
+    nan = math.nan
+    if st != ch.OK:
+        msg = _ROUGH_MESSAGES.get(st, f"kernel status {st}")
+        return res.ChannelResult(status=res.FAILED, message=msg, v_max=nan, q=nan, nfev=int(nfev),
+                                 n_outer_steps=int(n_outer), n_shootings=int(n_shoot),
+                                 **bagnold, **common)
+    C0 = law.I_ref / d * math.sqrt(g * math.cos(math.radians(common["theta_deg"])))
+    h_b = a * math.exp(z_B)
+    h_max = a * math.exp(z_max)
+    w_wall = C0 * a**1.5 * W_max
+    v_max = w_wall + C0 * v0 * 2.0 / 3.0 * h_b**1.5
+    q = C0 * a**2.5 * (2.0 / 7.0 * a_B * v0 * math.exp(3.5 * z_B) + Q_max)
+    R = tan_theta / law.tan_range[0] if law.tan_range[0] > 0 else math.inf
+    extra = {}
+    if profiles:
+        z_s, y_s = sample_trajectory(zs, ys, Qs, 8)
+        keep = z_s < z_max
+        z_s = np.append(z_s[keep], z_max)
+        W_s = np.append(y_s[keep, 1], W_max)
+        v_s = np.append(y_s[keep, 0], 0.0)
+        h_m = a * np.exp(z_s)
+        w_m = C0 * a**1.5 * (W_max - W_s)
+        hs_b = np.linspace(0.0, h_b, 41)[:-1]
+        extra["profile_h"] = np.concatenate([hs_b, h_m])
+        extra["profile_w"] = np.concatenate(
+            [w_wall + C0 * v0 * 2.0 / 3.0 * (h_b**1.5 - hs_b**1.5), w_m])
+        delta = np.empty_like(z_s)
+        eta_t = np.empty_like(z_s)
+        shoot_many = mz.builtin_shoot_many if builtin else law.matching.shoot_many
+        shoot_many(tan_theta, p, rtol * mz.INNER_RTOL_FACTOR, np.ascontiguousarray(v_s),
+                   np.ascontiguousarray(z_s), delta, eta_t)
+        extra["wall_y"] = h_m * eta_t
+        extra["wall_w"] = w_m
+    return res.ChannelResult(
+        status=res.OK, message="ok", v_max=v_max, q=q, h_max=h_max, h_max_over_a=h_max / a,
+        w_wall_surface=w_wall, Lambda_mu_s=lambda_eq14(R), nfev=int(nfev),
+        n_outer_steps=int(n_outer), n_shootings=int(n_shoot), **extra, **bagnold, **common)
 
 
 # -------------------------------------------------------------- lines and flow net

@@ -112,6 +112,20 @@ def _law_from_ns(ns):
     )
 
 
+def _write_profiles(r, path):
+    """CSV with the axis profile w(0, h) and, for a rough wall, the wall profile w(a, y)."""
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["location", "depth_m", "w_m_per_s"])
+        for h, w in zip(r.profile_h, r.profile_w):
+            out.writerow(["axis", repr(float(h)), repr(float(w))])
+        if r.wall_y is not None:
+            for y, w in zip(r.wall_y, r.wall_w):
+                out.writerow(["wall", repr(float(y)), repr(float(w))])
+
+
 def _cmd_solve(ns):
     from . import api
 
@@ -123,6 +137,11 @@ def _cmd_solve(ns):
         return _fail(str(exc))
     except NotImplementedError as exc:
         return _fail(str(exc))
+    if ns.profiles and r.success:
+        try:
+            _write_profiles(r, ns.profiles)
+        except OSError as exc:
+            return _fail(f"cannot write {ns.profiles}: {exc}")
     if ns.plot and r.success:
         from . import plotting
 
@@ -140,11 +159,17 @@ def _cmd_solve(ns):
             f"h_Bagnold                      = {_fmt(r.h_bagnold)} m   (h_Bagnold/a = {_fmt(r.h_bagnold_over_a)})",
             f"L_theta (App. B)               = {_fmt(r.L_theta)}",
             f"surface slope dY/dX (Eq. 33)   = {_fmt(r.surface_slope)}",
-            f"V_max (Eq. 37)                 = {_fmt(r.v_max)} m/s",
+            f"V_max (axis, surface)          = {_fmt(r.v_max)} m/s" + ("   (Eq. 37)" if r.wall == "no-slip" else ""),
             f"q (exact integral of w)        = {_fmt(r.q)} m^2/s per unit width 2a",
-            f"q_paper (Eq. 39)               = {_fmt(r.q_paper)} m^2/s",
+            f"q_paper (Eq. 39, no-slip)      = {_fmt(r.q_paper)} m^2/s",
             f"a = {r.half_width:g} m, d = {r.diameter:g} m, g = {r.g:g} m/s^2, rtol = {r.rtol:g}",
         ]
+        if r.wall == "rough":
+            lines[-1:-1] = [
+                f"h_max (end of the flow on the axis) = {_fmt(r.h_max)} m   (h_max/a = {_fmt(r.h_max_over_a)})",
+                f"w_wall_surface (wall slip at y = 0) = {_fmt(r.w_wall_surface)} m/s",
+                f"Lambda a, dead zone for mu = mu_s    = {_fmt(r.Lambda_mu_s * r.half_width)} m (Eq. 14)",
+            ]
     else:
         lines.append(r.message)
     _emit(r, ns.json, lines)
@@ -201,15 +226,19 @@ def build_parser():
 
     s = sub.add_parser("solve", help="steady channel flow (Sect. 4)")
     s.add_argument("--theta", type=_finite_float, default=22.6, help="slope in degrees (default 22.6)")
-    s.add_argument("--wall", choices=["rough", "no-slip"], default="no-slip")
+    s.add_argument("--wall", choices=["rough", "no-slip"], default="rough",
+                   help="rough: wall slip and matching zone (default); no-slip: Bagnold zone only")
     s.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
     s.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
     s.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
     s.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
     s.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
     s.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
-    s.add_argument("--rtol", type=_positive_float, default=1e-10)
+    s.add_argument("--rtol", type=_positive_float, default=None,
+                   help="tolerance (default 1e-10 no-slip, 1e-7 rough)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--profiles", metavar="FILE.csv",
+                   help="write the axis and wall velocity profiles as CSV")
     s.add_argument("--plot", metavar="FILE", help="draw the flow net and zones (Fig. 6) into FILE")
     s.set_defaults(func=_cmd_solve)
 

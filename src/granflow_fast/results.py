@@ -91,6 +91,13 @@ class ChannelResult:
     Lengths in m, velocities in m/s, fluxes ``q`` and ``q_paper`` in m²/s per unit channel
     width 2a.  ``H_star``, ``psi_star``, ``B_max_at_H_star``, ``L_theta`` and ``surface_slope``
     are dimensionless.
+
+    For ``wall="no-slip"``, ``v_max`` and ``q`` are those of the Bagnold zone with w = 0 on
+    its boundary (App. B).  For ``wall="rough"`` they include the matching zone and the wall
+    slip (Sect. 4.2.2), and ``h_max`` (depth of the flow on the axis), ``w_wall_surface``
+    (sliding velocity at the top of the wall) and ``Lambda_mu_s`` (the constant-friction dead
+    zone depth over a for μ = μs, Eq. 14) are set; ``q_paper`` stays the no-slip Eq. 39.
+    Profiles: ``profile_h``/``profile_w`` on the axis, ``wall_y``/``wall_w`` on the wall.
     """
 
     status: str
@@ -113,9 +120,17 @@ class ChannelResult:
     g: float
     rtol: float
     nfev: int
+    h_max: float = math.nan
+    h_max_over_a: float = math.nan
+    w_wall_surface: float = math.nan
+    Lambda_mu_s: float = math.nan
+    n_outer_steps: int = 0
+    n_shootings: int = 0
     law: object = field(repr=False, default=None)
     profile_h: np.ndarray = field(repr=False, default=None)
     profile_w: np.ndarray = field(repr=False, default=None)
+    wall_y: np.ndarray = field(repr=False, default=None)
+    wall_w: np.ndarray = field(repr=False, default=None)
 
     @property
     def success(self):

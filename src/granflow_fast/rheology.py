@@ -49,7 +49,7 @@ SERIES_RTOL = 1e-17
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jop_Gn(u):
     """``G(u) / u³`` with ``G(u) = ∫_0^u t⁴ / (1 + t)² dt``, without cancellation or overflow.
 
@@ -78,19 +78,19 @@ def jop_Gn(u):
     return u * u * total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jop_G(u):
     """``G(u) = ∫_0^u t⁴ / (1 + t)² dt`` (see :func:`jop_Gn`)."""
     return u * u * u * jop_Gn(u)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_I_ref(p):
     """The scaling constant ``I_o`` of Sect. 4.1 (``I0`` for the Jop law)."""
     return p[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_mu_I(I, p):
     """μ(I) of a built-in law."""
     if p[0] == KIND_JOP:
@@ -98,7 +98,7 @@ def builtin_mu_I(I, p):
     return p[1] + p[2] * I
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_dmu_I(I, p):
     """dμ/dI of a built-in law."""
     if p[0] == KIND_JOP:
@@ -106,7 +106,7 @@ def builtin_dmu_I(I, p):
     return p[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_Jn_I(I, p):
     """``J(Y) / Y^{3/2}`` at ``Y = (I_ref/I)²``, in closed form."""
     if p[0] == KIND_JOP:
@@ -115,7 +115,7 @@ def builtin_Jn_I(I, p):
     return -p[2] * p[3] / 3.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_mu_surface(p):
     """μ at the free surface, ``I -> ∞``: μ2 for Jop, +inf for linear."""
     if p[0] == KIND_JOP:
@@ -123,20 +123,20 @@ def builtin_mu_surface(p):
     return math.inf
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_mu(Y, p):
     """μ(Y) = μ(I_ref / sqrt(Y)) (Eq. 31 for the Jop law)."""
     return builtin_mu_I(p[3] / math.sqrt(Y), p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_Ymu_Y(Y, p):
     """``Y dμ/dY = -(I dμ/dI) / 2``."""
     I = p[3] / math.sqrt(Y)
     return -0.5 * I * builtin_dmu_I(I, p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_J(Y, p):
     """``J(Y) = ∫_0^Y Ŷ² dμ/dŶ dŶ`` (Eq. 26)."""
     return Y * math.sqrt(Y) * builtin_Jn_I(p[3] / math.sqrt(Y), p)
@@ -178,7 +178,7 @@ def make_quadrature(integrand):
     wg = _GK_WG
     cap = GK_MAX_INTERVALS
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def _gk15(a, b, p):
         c = 0.5 * (a + b)
         r = 0.5 * (b - a)
@@ -194,7 +194,7 @@ def make_quadrature(integrand):
                 res_g += wg[j // 2] * (f1 + f2)
         return res_k * r, abs((res_k - res_g) * r)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def quad(a, b, p, rtol, atol):
         lo = np.empty(cap)
         hi = np.empty(cap)

@@ -27,7 +27,7 @@ def make_brentq(f):
     (``rtol`` is floored at 4 eps).
     """
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def brentq(a, b, args, xtol, rtol):
         rtol = max(rtol, 4.0 * 2.220446049250313e-16)
         fa = f(a, args)

@@ -115,13 +115,13 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
     """
 
     # ----------------------------------------------------------------- scalars
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def beta_star(v, tan_theta, p):
         """β* = v B*: the line from depth ``H = 1/v²`` reaches the surface (corrected Eq. 28)."""
         I_H = I_ref(p) * v
         return (mu_I(I_H, p) - tan_theta) / (2.0 * Jn_I(I_H, p))
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def beta_max(v, tan_theta, p):
         """β_max = v B_max: ``dα/ds > 0`` at the start iff β < β_max (corrected Eq. 25)."""
         Ir = I_ref(p)
@@ -129,25 +129,25 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
         d = dmu_I(I_H, p)
         return (tan_theta - mu_I(I_H, p) + 0.5 * I_H * d) / (Ir * d)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def B_star(H, tan_theta, p):
         """``B*(H) = H² (tan θ - μ(H)) / ∫_0^H Y I μ'(I) dY`` (Eq. 28 with the factor I)."""
         v = 1.0 / math.sqrt(H)
         return beta_star(v, tan_theta, p) / v
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def B_max(H, tan_theta, p):
         """``B_max(H) = 1/2 + (tan θ - μ) / (I μ'(I))`` at ``I = I_ref/sqrt(H)`` (Eq. 25 with I)."""
         I = I_ref(p) / math.sqrt(H)
         return 0.5 + (tan_theta - mu_I(I, p)) / (I * dmu_I(I, p))
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def _mu_minus(I, args):
         return mu_I(I, args[1]) - args[0]
 
     brent_mu = make_brentq(_mu_minus)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def I_eq(tan_theta, p):
         """``I_e`` with ``μ(I_e) = tan θ`` (Eq. 34).  Returns (I_e, status)."""
         if not (mu_I(0.0, p) < tan_theta < mu_surface(p)):
@@ -164,7 +164,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
             return math.nan, ROOT_FAILED
         return I, OK
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def _fixed_point(I, args):
         # β*(v) = v/2  <=>  μ(I_H) - tanθ - Jn(I_H) I_H / I_ref = 0
         p = args[1]
@@ -172,7 +172,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
 
     brent_fp = make_brentq(_fixed_point)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def v_star(tan_theta, p):
         """The fixed point of Eq. 30 as ``v* = e^{ψ*} = 1/sqrt(H*)``.  Returns (v*, status).
 
@@ -187,7 +187,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
             return math.nan, ROOT_FAILED
         return I / I_ref(p), OK
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def H_star(tan_theta, p):
         """``H*`` with ``B*(H*) = 1/2``.  Returns (H*, status)."""
         v, st = v_star(tan_theta, p)
@@ -196,7 +196,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
         return 1.0 / (v * v), OK
 
     # ---------------------------------------------------------- phase 1 (Eqs 22–24)
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def rhs1(s, y, dydt, tan_theta, beta, v, c0, eta_switch, p):
         # state (ξ, ζ = 1 - η, α, ℓ, area): ζ rather than η keeps the small depth change near
         # the start to full relative precision (matters when β -> β_max, where the line runs
@@ -215,25 +215,25 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
         dydt[3] = m * eta                                                    # arc length / H
         dydt[4] = y[0] * sa * m * eta                                        # ∫ ξ dη
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def ev_tangent(s, y, tan_theta, beta, v, c0, eta_switch, p):
         return y[2] - HALF_PI
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def ev_switch(s, y, tan_theta, beta, v, c0, eta_switch, p):
         return (1.0 - y[1]) - eta_switch
 
     phase1 = make_solver(rhs1, events=(ev_tangent, ev_switch), inplace=True)
 
     # ------------------------------------------------- phase 2 (Eqs 26–27, u = √η)
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def f_over_eta(eta, tan_theta, beta, v, c0, p):
         """``F / (H η)`` from Eq. 26 in the cancellation-free form (η > 0)."""
         se = math.sqrt(eta)
         I = I_ref(p) * v / se
         return c0 / eta + tan_theta + 2.0 * beta * se * Jn_I(I, p)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def rhs2(u, y, dydt, tan_theta, beta, v, c0, eta_switch, p):
         if u == 0.0:
             # every derivative carries a factor u; f/G has a finite limit
@@ -249,7 +249,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
         dydt[1] = -2.0 * u * ge / Ge
         dydt[2] = -2.0 * u * y[0]
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def ev_f(u, y, tan_theta, beta, v, c0, eta_switch, p):
         if u == 0.0:
             return c0
@@ -257,21 +257,21 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
 
     phase2 = make_solver(rhs2, events=(ev_f,), inplace=True)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def workspaces():
         return TraceWork(phase1.workspace(N1, 2, 1), phase2.workspace(N2, 1, 1),
                          np.zeros(N1), np.zeros(N1), np.array([1.0, -1.0]),
                          np.array([1, 1], dtype=np.int64),
                          np.zeros(N2), np.zeros(N2), np.zeros(1), np.zeros(1, dtype=np.int64))
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def _prepare_phase1(rtol, tw):
         tw.y0_1[:] = 0.0
         tw.atol_1[:] = rtol * ATOL_FACTOR
         tw.atol_1[1] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
         tw.atol_1[2] = max(rtol * ATOL_SMALL, ATOL_FLOOR)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def _prepare_phase2(y1, c0, rtol, tw):
         """Phase-2 start from the phase-1 end state; returns u at the switch."""
         y20 = tw.y0_2
@@ -282,7 +282,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
         tw.term_2[0] = 1 if c0 != 0.0 else 0
         return math.sqrt(1.0 - y1[1])
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def trace_line(tan_theta, beta, v, c0, p, rtol, eta_switch, tw):
         """Trace one iso-velocity line from the axis.
 
@@ -317,7 +317,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
             return OK, TANGENT_PHASE2, y2[0], u_end * u_end, y2[1], y2[2], nfev1 + nfev2
         return TRACE_FAILED, -1, math.nan, math.nan, math.nan, math.nan, nfev1 + nfev2
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def trace_line_dense(tan_theta, beta, v, c0, p, rtol, eta_switch, tw):
         """As :func:`trace_line`, keeping both phases' trajectories (for plots).
 
@@ -349,7 +349,7 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
             return OK, TANGENT_PHASE2, ts1, ys1, Qs1, us2, ys2, Qs2
         return TRACE_FAILED, -1, ts1, ys1, Qs1, us2, ys2, Qs2
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def solve_noslip(tan_theta, p, rtol, tw):
         """The no-slip Bagnold zone (Sect. 4.2.1) in scaled variables.
 
@@ -389,39 +389,39 @@ _workspaces = BUILTIN.workspaces
 # Module-level cached entry points for the built-in laws -------------------------
 # (The (B, H) forms convert to (β, v) = (B/sqrt(H), 1/sqrt(H)); c0 = F(0)/H is the same.)
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_B_star(H, tan_theta, p):
     return _B_star(H, tan_theta, p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_B_max(H, tan_theta, p):
     return _B_max(H, tan_theta, p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_H_star(tan_theta, p):
     return _H_star(tan_theta, p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_trace_line(tan_theta, B, H, c0, p, rtol, eta_switch):
     v = 1.0 / math.sqrt(H)
     return _trace_line(tan_theta, B * v, v, c0, p, rtol, eta_switch, _workspaces())
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_trace_line_dense(tan_theta, B, H, c0, p, rtol, eta_switch):
     v = 1.0 / math.sqrt(H)
     return _trace_line_dense(tan_theta, B * v, v, c0, p, rtol, eta_switch, _workspaces())
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_solve_noslip(tan_theta, p, rtol):
     return _solve_noslip(tan_theta, p, rtol, _workspaces())
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def builtin_phase_curve(tan_theta, p, psi, B_star_out, B_max_out):
     """B*(H) and B_max(H) at ``H = exp(-2 ψ)`` for each ψ (Eq. 30, Fig. 4)."""
     for i in range(psi.shape[0]):

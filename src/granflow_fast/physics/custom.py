@@ -23,15 +23,15 @@ def make_custom_kernels(law):
     I_ref_value = law.I_ref
     mu_inf = law.tan_range[1]
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def mu_I(I, p):
         return mu(I, p)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def dmu_I(I, p):
         return dmu_dI(I, p)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def _integrand(t, args):
         # t² μ'(I/t); μ'(I/t) stays bounded as t -> 0 (I/t -> ∞)
         if t == 0.0:
@@ -40,16 +40,16 @@ def make_custom_kernels(law):
 
     quad = make_quadrature(_integrand)
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def Jn_I(I, p):
         val, err, st = quad(0.0, 1.0, (I, p), J_RTOL, J_ATOL)
         return -I_ref_value * val
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def mu_surface(p):
         return mu_inf
 
-    @njit(cache=False)
+    @njit(cache=False, error_model="numpy")
     def I_ref(p):
         return I_ref_value
 
