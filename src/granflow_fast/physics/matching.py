@@ -40,6 +40,8 @@ INNER_RTOL_FACTOR = 1e-2
 GROW = 2.0
 MAX_BRACKET = 200
 MAX_SHOOT_ITER = 100
+#: Secant steps tried from the previous root before falling back to bracketing.
+SECANT_ITER = 6
 #: Outer march: largest ln(h_max / h_B) considered.
 Z_SPAN = 12.0
 OUTER_MAX_STEPS = 10_000
@@ -81,10 +83,51 @@ def make_matching(K):
 
     @njit(cache=False, error_model="numpy")
     def shoot(v, z, tan_theta, p, rtol, tw, guess, out):
-        """Solve ``ξ_t(δ) = e^{-z}`` for δ (bracketing + Illinois regula falsi in ln ξ_t).
+        """Solve ``ξ_t(δ) = e^{-z}`` for δ.
 
-        ``guess`` (array, length 1) holds the previous δ and receives the new one.
-        ``out`` receives ``(ξ_t, η_t, area, nfev)`` at the root.  Returns ``(status, δ)``.
+        First secant steps from the previous root and slope (``guess = [δ, dg/dδ]``, updated),
+        which converge in two or three traces along the march; if they leave the domain or
+        stall, the bracketing solver :func:`shoot_bracket`.  ``out`` receives
+        ``(ξ_t, η_t, area, nfev)`` at the root.  Returns ``(status, δ)``.
+        """
+        if guess[0] > 0.0 and guess[1] < 0.0:
+            target = -z
+            d_min = max(0.0, beta_star(v, tan_theta, p) - beta_max(v, tan_theta, p))
+            d0 = guess[0]
+            if d0 > d_min:
+                st = xi_t(d0, v, tan_theta, p, rtol, tw, out)
+                if st == ch.OK:
+                    g0 = math.log(out[0]) - target
+                    slope = guess[1]
+                    for _ in range(SECANT_ITER):
+                        if abs(g0) <= 0.1 * rtol:
+                            guess[0] = d0
+                            return ch.OK, d0
+                        d1 = d0 - g0 / slope
+                        if not d1 > d_min:
+                            break
+                        st = xi_t(d1, v, tan_theta, p, rtol, tw, out)
+                        if st != ch.OK:
+                            break
+                        g1 = math.log(out[0]) - target
+                        if g1 != g0:
+                            new_slope = (g1 - g0) / (d1 - d0)
+                            if new_slope < 0.0:
+                                slope = new_slope
+                        d0 = d1
+                        g0 = g1
+                    if abs(g0) <= 0.1 * rtol:
+                        guess[0] = d0
+                        guess[1] = slope
+                        return ch.OK, d0
+        return shoot_bracket(v, z, tan_theta, p, rtol, tw, guess, out)
+
+    @njit(cache=False, error_model="numpy")
+    def shoot_bracket(v, z, tan_theta, p, rtol, tw, guess, out):
+        """Solve ``ξ_t(δ) = e^{-z}`` for δ by bracketing and Illinois regula falsi in ln ξ_t.
+
+        ``guess`` holds the previous δ (the bracket grows from it) and receives the new
+        root and the slope of the last bracket.
         """
         target = -z  # ln(a/h)
         bs = beta_star(v, tan_theta, p)
@@ -138,6 +181,7 @@ def make_matching(K):
             g = math.log(out[0]) - target
             if abs(g) <= 0.1 * rtol or d_hi - d_lo <= 4e-16 * d_hi:
                 guess[0] = d
+                guess[1] = (g_hi - g_lo) / (d_hi - d_lo) if side != 0 else -1.0
                 return ch.OK, d
             if g > 0.0:
                 d_lo = d
@@ -214,7 +258,7 @@ def make_matching(K):
         direction = np.array([-1.0])
         terminal = np.array([1], dtype=np.int64)
         ws = outer.workspace(3, 1, 1)
-        guess = np.array([0.0])
+        guess = np.array([0.0, 0.0])
         out = np.zeros(4)
         counters = np.zeros(3)
         args = (tan_theta, p, rtol_in, tw, guess, out, counters)
@@ -241,7 +285,7 @@ def make_matching(K):
     def shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out):
         """Shoot at each ``(v, z)``: δ and the tangency depth ``η_t = y_t/h`` (for profiles)."""
         tw = K.workspaces()
-        guess = np.array([0.0])
+        guess = np.array([0.0, 0.0])
         out = np.zeros(4)
         for i in range(vs.shape[0]):
             st, d = shoot(max(vs[i], 0.0), zs[i], tan_theta, p, rtol, tw, guess, out)
