@@ -523,8 +523,10 @@ def make_solver(fun, events=(), inplace=False):
     times: the integration is complete and the counts are right, only
     records are missing (``info_i[INFO_EVENT]`` still tells whether a
     terminal event stopped it).  ``NON_FINITE`` is reported when ``f(t0,
-    y0)`` is not finite, or when 11 consecutive trial steps, each 5 times
-    shorter, all produced NaN or inf.  Inconsistent shapes of ``ws``,
+    y0)`` is not finite, when 11 consecutive trial steps, each 5 times
+    shorter, all produced NaN or inf, or when the step underflows right after
+    such a trial (e.g. a RHS that is NaN beyond some t, which the steps
+    approach geometrically).  Inconsistent shapes of ``ws``,
     ``atol``, ``direction`` or ``terminal`` raise ``ValueError``.
 
     Events
@@ -772,7 +774,10 @@ def make_solver(fun, events=(), inplace=False):
                     if min_step != min_step:
                         min_step = _min_step(t, sgn)
                     if h_abs < min_step:
-                        code = STEP_UNDERFLOW
+                        # Cut down to nothing by NaN/inf rather than by the
+                        # error norm: say so.
+                        code = STEP_UNDERFLOW if n_nonfinite == 0 else (
+                            NON_FINITE)
                         break
                 h = h_abs * sgn
                 t_new = t + h
