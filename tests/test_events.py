@@ -1,0 +1,218 @@
+"""Event location: roots, direction, terminal counts, ordering, close roots."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp as scipy_solve_ivp
+
+import _problems as P
+from granflow_fast.integrate import solve_ivp
+from granflow_fast.integrate import _dopri, ivp
+
+EPS = np.finfo(float).eps
+OSC_EVENTS = (P.osc_position, P.osc_velocity, P.osc_clock)
+
+
+@pytest.fixture
+def attrs(monkeypatch):
+    """Set terminal/direction on the shared event functions for one test."""
+    def set_attrs(event, **kwargs):
+        for name, value in kwargs.items():
+            monkeypatch.setattr(event, name, value, raising=False)
+    return set_attrs
+
+
+def osc(events, t_end=7.0, rtol=1e-8, **kwargs):
+    return solve_ivp(P.oscillator, (0.0, t_end), [1.0, 0.0], args=(1.0,),
+                     rtol=rtol, atol=rtol, events=events, **kwargs)
+
+
+def test_roots_residual_and_accuracy():
+    rtol = 1e-8
+    res = osc(P.osc_position, t_end=10.0, rtol=rtol, dense_output=True)
+    expected = np.pi / 2 + np.pi * np.arange(3)   # zeros of cos t in [0, 10]
+    t_ev, y_ev = res.t_events[0], res.y_events[0]
+    assert t_ev.shape == (3,) and y_ev.shape == (3, 2)
+    # Located on the dense output to a few ulps in t: the event function is
+    # then ~ |x'| * 4 eps * t there.
+    assert np.all(np.abs(y_ev[:, 0]) <= 8 * EPS * np.abs(t_ev))
+    # The root of the numerical solution is within the solution's error of
+    # the exact one.
+    np.testing.assert_allclose(t_ev, expected, rtol=0, atol=10 * rtol)
+    # The state recorded is the dense output there.
+    np.testing.assert_allclose(y_ev, res.sol(t_ev).T, rtol=0, atol=1e-15)
+    assert res.status == 0 and res.code == 0
+
+
+def test_matches_scipy_when_roots_are_far_apart():
+    res = osc(P.osc_position, t_end=10.0, rtol=1e-6)
+    ref = scipy_solve_ivp(lambda t, y: P.oscillator(t, y, 1.0), (0.0, 10.0),
+                          [1.0, 0.0], rtol=1e-6, atol=1e-6,
+                          events=lambda t, y: y[0])
+    np.testing.assert_allclose(res.t_events[0], ref.t_events[0], rtol=1e-9)
+    np.testing.assert_allclose(res.y_events[0], ref.y_events[0], atol=1e-9)
+    assert res.nfev == ref.nfev   # events cost no extra RHS evaluations
+
+
+@pytest.mark.parametrize("direction, expected", [
+    (-1, np.pi * np.array([0.5, 2.5])),     # cos t decreasing through 0
+    (1, np.pi * np.array([1.5, 3.5])),      # increasing
+    (0, np.pi * np.array([0.5, 1.5, 2.5, 3.5])),
+])
+def test_direction(attrs, direction, expected):
+    attrs(P.osc_position, direction=direction)
+    res = osc(P.osc_position, t_end=12.0)
+    np.testing.assert_allclose(res.t_events[0], expected, atol=1e-7)
+
+
+@pytest.mark.parametrize("terminal, k", [(True, 1), (1, 1), (3, 3)])
+def test_terminal_count(attrs, terminal, k):
+    attrs(P.osc_position, terminal=terminal)
+    res = osc(P.osc_position, t_end=20.0, dense_output=True)
+    t_ev = res.t_events[0]
+    assert res.status == 1 and res.code == 1 and res.success
+    assert res.message == ivp.MESSAGES[1]
+    assert len(t_ev) == k
+    np.testing.assert_allclose(t_ev[-1], np.pi * (k - 0.5), atol=1e-7)
+    # The integration ends at the event, with the state there (scipy).
+    assert res.t[-1] == t_ev[-1]
+    np.testing.assert_array_equal(res.y[:, -1], res.y_events[0][-1])
+    # The last dense segment is truncated at the event and still accurate.
+    np.testing.assert_allclose(res.sol(t_ev[-1]), res.y[:, -1], atol=1e-14)
+    t_mid = 0.5 * (res.t[-2] + res.t[-1])
+    np.testing.assert_allclose(res.sol(t_mid), P.oscillator_exact(t_mid, 1.0),
+                               atol=1e-7)
+
+
+def test_terminal_direction_combined(attrs):
+    # Stop at the 2nd *increasing* zero: 3.5 pi.
+    attrs(P.osc_position, terminal=2, direction=1)
+    res = osc(P.osc_position, t_end=30.0)
+    np.testing.assert_allclose(res.t_events[0], np.pi * np.array([1.5, 3.5]),
+                               atol=1e-7)
+    assert res.status == 1 and res.t[-1] == res.t_events[0][-1]
+
+
+def test_restart_from_terminal_event_does_not_refire(attrs):
+    attrs(P.osc_position, terminal=True)
+    first = osc(P.osc_position, t_end=10.0)
+    t1, y1 = first.t[-1], first.y[:, -1]
+    # The root is reported on the far side of the crossing: the event
+    # function already has its new sign (or is 0) there.
+    assert y1[0] <= 0
+    again = solve_ivp(P.oscillator, (t1, 10.0), y1, args=(1.0,), rtol=1e-8,
+                      atol=1e-8, events=P.osc_position)
+    np.testing.assert_allclose(again.t_events[0], 1.5 * np.pi, atol=1e-7)
+
+
+def test_several_events_in_time_order():
+    res = osc(OSC_EVENTS, t_end=7.0)
+    pos, vel, clock = res.t_events
+    np.testing.assert_allclose(pos, np.pi * np.array([0.5, 1.5]), atol=1e-7)
+    # x' = -sin t is 0 at t0 = 0: not an event there (see the next test).
+    np.testing.assert_allclose(vel, np.pi * np.array([1.0, 2.0]), atol=1e-7)
+    np.testing.assert_allclose(clock, [1.6], atol=1e-12)
+    assert [y.shape for y in res.y_events] == [(2, 2), (2, 2), (1, 2)]
+
+
+@pytest.mark.parametrize("n_sub", [1, 8])
+def test_terminal_event_stops_before_later_roots_in_the_same_step(attrs,
+                                                                  n_sub):
+    # One step [0, 2] (first_step = 2, loose tolerance) holds the zero of x
+    # at pi/2 = 1.5708 and t = 1.6; with n_sub = 1 even one sub-interval.
+    attrs(P.osc_clock, terminal=True)
+    res = solve_ivp(P.oscillator, (0.0, 2.0), [1.0, 0.0], args=(1.0,),
+                    rtol=0.5, atol=0.5, first_step=2.0, max_step=2.0,
+                    events=OSC_EVENTS, n_sub=n_sub)
+    assert res.n_steps == 1
+    np.testing.assert_allclose(res.t_events[0], [np.pi / 2], atol=2e-2)
+    np.testing.assert_allclose(res.t_events[2], [1.6], atol=1e-14)
+    assert res.t[-1] == res.t_events[2][0] and res.status == 1
+    # Now the earlier root is terminal: the later one is not recorded.
+    attrs(P.osc_clock, terminal=False)
+    attrs(P.osc_position, terminal=True)
+    res = solve_ivp(P.oscillator, (0.0, 2.0), [1.0, 0.0], args=(1.0,),
+                    rtol=0.5, atol=0.5, first_step=2.0, max_step=2.0,
+                    events=OSC_EVENTS, n_sub=n_sub)
+    assert len(res.t_events[0]) == 1 and len(res.t_events[2]) == 0
+    assert res.t[-1] == res.t_events[0][0]
+
+
+def test_event_zero_at_t0_is_not_reported():
+    res = osc(P.osc_velocity, t_end=4.0)
+    np.testing.assert_allclose(res.t_events[0], [np.pi], atol=1e-7)
+    # scipy 1.17 does report it (its sign test g0 <= 0 <= g1 admits g0 == 0):
+    # a deliberate difference, so that a solve restarted at an event does
+    # not stop at once.
+    ref = scipy_solve_ivp(lambda t, y: P.oscillator(t, y, 1.0), (0.0, 4.0),
+                          [1.0, 0.0], rtol=1e-8, atol=1e-8,
+                          events=lambda t, y: y[1])
+    assert ref.t_events[0][0] == 0.0
+
+
+def one_step_of_ten(events, n_sub=8):
+    # y' = 1 is integrated exactly, so with first_step = 10 the whole
+    # interval [0, 10] is a single step.
+    return solve_ivp(P.constant, (0.0, 10.0), [0.0], first_step=10.0,
+                     events=events, n_sub=n_sub)
+
+
+def test_two_roots_in_one_step_are_found():
+    res = one_step_of_ten((P.two_roots, P.hits_sample))
+    assert res.n_steps == 1 and list(res.t) == [0.0, 10.0]
+    np.testing.assert_allclose(res.t_events[0], [4.9, 5.1], rtol=0,
+                               atol=4 * EPS * 10)
+    np.testing.assert_allclose(res.y_events[0][:, 0], [4.9, 5.1], atol=1e-13)
+    # scipy compares g only at the ends of the step, g(0) > 0 and g(10) > 0,
+    # and misses both (scipy issue 9228).
+    ref = scipy_solve_ivp(lambda t, y: np.ones(1), (0.0, 10.0), np.zeros(1),
+                          first_step=10.0, events=lambda t, y: P.two_roots(
+                              t, y))
+    assert len(ref.t) == 2 and ref.t_events[0].size == 0
+
+
+def test_roots_within_one_sub_interval_are_missed():
+    # The documented limit: n_sub = 1 is scipy's end-point test.
+    res = one_step_of_ten((P.two_roots, P.hits_sample), n_sub=1)
+    assert res.t_events[0].size == 0
+    np.testing.assert_allclose(res.t_events[1], [5.0])
+
+
+@pytest.mark.parametrize("n_sub", [2, 8])
+def test_exact_zero_at_a_sample_counts_once(n_sub):
+    # t = 5 is a sample point (0 + (k/n_sub)*10 == 5.0 exactly): the zero
+    # ends one sub-interval and starts the next; it is counted once.
+    res = one_step_of_ten((P.two_roots, P.hits_sample), n_sub=n_sub)
+    np.testing.assert_array_equal(res.t_events[1], [5.0])
+    np.testing.assert_array_equal(res.y_events[1].shape, (1, 1))
+
+
+def test_backward_events(attrs):
+    attrs(P.osc_position, terminal=2)
+    res = solve_ivp(P.oscillator, (0.0, -10.0), [1.0, 0.0], args=(1.0,),
+                    rtol=1e-8, atol=1e-8, events=[P.osc_position])
+    np.testing.assert_allclose(res.t_events[0], -np.pi * np.array([0.5, 1.5]),
+                               atol=1e-7)
+    assert res.status == 1 and res.t[-1] == res.t_events[0][-1]
+
+
+def test_record_capacity_overflow_in_the_kernel():
+    # 7 zeros of cos t in [0, 21]; room for 2 records.
+    solver = ivp._solver_for(P.oscillator, (P.osc_position,))
+    ws = _dopri._allocate_workspace(2, 1, 2)
+    y0 = np.array([1.0, 0.0])
+    status, t, nfev, n_steps, ts, ys, Qs = solver.integrate_dense(
+        0.0, 21.0, y0, (1.0,), 1e-8, np.full(2, 1e-8), 0.0, np.inf, 10 ** 5,
+        np.zeros(1), np.zeros(1, np.int64), 8, ws)
+    assert status == _dopri.EVENT_OVERFLOW == -4
+    assert t == 21.0                        # integration went on to the end
+    assert ws.ev_count[0] == 7              # all occurrences counted
+    np.testing.assert_allclose(ws.t_ev[0], np.pi * np.array([0.5, 1.5]),
+                               atol=1e-7)
+
+
+def test_record_capacity_overflow_is_hidden_by_the_api(monkeypatch):
+    monkeypatch.setattr(ivp, "EVENT_CAPACITY", 2)
+    res = osc(P.osc_position, t_end=21.0)
+    assert res.code == 0
+    np.testing.assert_allclose(res.t_events[0],
+                               np.pi * (np.arange(7) + 0.5), atol=1e-7)
