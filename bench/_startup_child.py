@@ -10,7 +10,11 @@ each measured from the start of this script (before importing numpy/numba):
   another fun: how much is shared);
 * ``kernel_first``: ``make_solver(rhs_inplace, events=(ev,), inplace=True)``,
   workspace and the first ``S.integrate`` result of problem (a) from Python;
-* ``api_warm`` / ``kernel_warm``: the same calls once more (already compiled).
+* ``api_warm`` / ``kernel_warm``: the same calls once more (already compiled);
+
+With ``--physics``: instead, ``physics_first`` is the first result of
+``granflow_fast.api.solve_channel(22.6, wall="no-slip")`` (import included: the
+start-up a user of the physics API sees) and ``physics_warm`` the same call again.
 """
 
 import time
@@ -71,5 +75,23 @@ def main():
     print(json.dumps(out))
 
 
+def physics(out):
+    t_p = since()
+    from granflow_fast.api import solve_channel
+
+    r = solve_channel(22.6, wall="no-slip")
+    out["physics_first"] = since()
+    out["physics_first_from_its_start"] = out["physics_first"] - t_p
+    out["physics_H_star"] = r.H_star
+    t = time.perf_counter()
+    solve_channel(22.6, wall="no-slip")
+    out["physics_warm"] = time.perf_counter() - t
+
+
 if __name__ == "__main__":
-    main()
+    if "--physics" in sys.argv:
+        res = {}
+        physics(res)
+        print(json.dumps(res))
+    else:
+        main()

@@ -24,23 +24,17 @@
    input depends on the previous output (nothing can be hoisted or eliminated).
    Target: step cost ≤ 2 × (6 RHS).
 
-3. Start-up: a fresh process with an empty ``NUMBA_CACHE_DIR`` (compile) and a
-   second one with the same cache (warm), ``bench/_startup_child.py``.
+Compile and start-up times (fresh processes) are in ``bench/bench_startup.py``, kept
+apart so that each script runs in under ~3 minutes.
 
-Run: ``PYTHONPATH=src python bench/bench_integrator.py [--skip-startup]``.  Writes
+Run: ``PYTHONPATH=src python bench/bench_integrator.py``.  Writes
 ``bench/results/integrator.md``, ``integrator.json`` and
 ``integrator_work_precision.png``.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import math
-import os
-import subprocess
-import sys
-import tempfile
 import time
 
 import numpy as np
@@ -54,6 +48,9 @@ RTOLS = [10.0 ** -k for k in range(3, 13)]
 #: atol = ATOL_FACTOR * rtol for every method and component.
 ATOL_FACTOR = 1e-3
 METHODS = ("granflow", "scipy-RK45", "scipy-DOP853")
+#: Extra curve on problem (a): solve_ivp samples events at n_sub + 1 points of each step
+#: (default n_sub = 8); scipy only compares the step ends, which n_sub = 1 matches.
+EXTRA_A = "granflow-nsub1"
 PROBLEMS = ("constant-friction", "arenstorf")
 #: Target speed-up at equal error over scipy RK45 (Python API).
 TARGET_SPEEDUP = 100.0
@@ -82,10 +79,12 @@ def make_call(problem, method, rtol, solve_ivp_fast):
             assert sol.status == 1, (method, rtol, sol.status, sol.message)
             X_t = sol.y_events[0][0][0]
             return int(sol.nfev), abs(X_t - exact) / exact
-        if method == "granflow":
+        if method.startswith("granflow"):
+            n_sub = 1 if method == EXTRA_A else 8
+
             def call():
                 return solve_ivp_fast(P.cf_rhs, span, y0, args=args, events=P.cf_event,
-                                      rtol=rtol, atol=atol)
+                                      rtol=rtol, atol=atol, n_sub=n_sub)
         else:
             m = method.split("-")[1]
             fun, ev = P.cf_rhs.py_func, P.cf_event.py_func
@@ -118,8 +117,9 @@ def make_call(problem, method, rtol, solve_ivp_fast):
 def part_api(solve_ivp_fast):
     rows = []
     for problem in PROBLEMS:
+        methods = METHODS + ((EXTRA_A,) if problem == PROBLEMS[0] else ())
         for rtol in RTOLS:
-            for method in METHODS:
+            for method in methods:
                 call, extract = make_call(problem, method, rtol, solve_ivp_fast)
                 nfev, err = extract(call())
                 t_min, t_med, n_in, n_rep = C.timeit(call)
@@ -269,39 +269,17 @@ def part_njit():
     return rows
 
 
-# ----------------------------------------------------------------------------- part 3
-
-def part_startup():
-    child = str(C.BENCH_DIR / "_startup_child.py")
-    out = {}
-    with tempfile.TemporaryDirectory(prefix="numba_cache_bench_") as d:
-        env = dict(os.environ, NUMBA_CACHE_DIR=d)
-        for label in ("cold", "warm"):
-            t = time.perf_counter()
-            p = subprocess.run([sys.executable, child], env=env, capture_output=True,
-                               text=True, cwd=str(C.ROOT))
-            wall = time.perf_counter() - t
-            if p.returncode != 0:
-                out[label] = {"error": p.stderr[-2000:]}
-                C.print_flush(f"  start-up {label}: FAILED\n{p.stderr[-2000:]}")
-                continue
-            res = json.loads(p.stdout.strip().splitlines()[-1])
-            res["process_wall"] = wall
-            res["cache_files"] = sum(len(f) for _, _, f in os.walk(d))
-            out[label] = res
-            C.print_flush(f"  start-up {label}: {res}")
-    return out
-
-
 # ----------------------------------------------------------------------------- report
 
-def report(api_rows, njit_rows, startup, info, api_note):
+def report(api_rows, njit_rows, info, api_note):
     out = ["## Integrator (`bench/bench_integrator.py`)", "", C.machine_md(info), ""]
     if api_rows:
         out += [
             "### Python API: `granflow_fast.integrate.solve_ivp` vs `scipy.integrate.solve_ivp`",
             "",
-            "granflow gets `@njit` fun/events; scipy gets their `.py_func` (the same source as "
+            "granflow = `solve_ivp` with its defaults (events sampled at n_sub + 1 = 9 points "
+            "per step); granflow-nsub1 = the same with n_sub = 1 (scipy's sign test at the step "
+            "ends only). granflow gets `@njit` fun/events; scipy gets their `.py_func` (the same source as "
             "plain Python/numpy). atol = 1e-3·rtol. Times per solve: min and median over "
             f"{C.REPEATS} repeats (3 when one solve takes > {C.SLOW_CALL_SECONDS} s) of ≥ "
             f"{C.MIN_REPEAT_SECONDS} s each after a warm-up. Speed-ups are scipy RK45's t_min "
@@ -328,16 +306,19 @@ def report(api_rows, njit_rows, startup, info, api_note):
                 "(Python API)", ""]
         tab = []
         for problem in PROBLEMS:
-            g = [r for r in api_rows if r["problem"] == problem and r["method"] == "granflow"]
-            inside = [r for r in g if not r["equal_err_extrapolated"]]
-            sp = [r["speedup_equal_err"] for r in inside]
-            npass = sum(s >= TARGET_SPEEDUP for s in sp)
-            sp_same = [r["speedup_same_rtol"] for r in g]
-            tab.append([problem, f"{min(sp):.0f}× – {max(sp):.0f}×" if sp else "–",
-                        f"{npass}/{len(sp)}",
-                        f"{min(sp_same):.0f}× – {max(sp_same):.0f}×",
-                        "PASS" if sp and npass == len(sp) else "FAIL"])
-        out += [C.md_table(["problem", "equal-error speed-up (range over rtols, interpolated "
+            for gm in ("granflow", EXTRA_A):
+                g = [r for r in api_rows if r["problem"] == problem and r["method"] == gm]
+                if not g:
+                    continue
+                inside = [r for r in g if not r["equal_err_extrapolated"]]
+                sp = [r["speedup_equal_err"] for r in inside]
+                npass = sum(s >= TARGET_SPEEDUP for s in sp)
+                sp_same = [r["speedup_same_rtol"] for r in g]
+                tab.append([problem, gm, f"{min(sp):.0f}× – {max(sp):.0f}×" if sp else "–",
+                            f"{npass}/{len(sp)}",
+                            f"{min(sp_same):.0f}× – {max(sp_same):.0f}×",
+                            "PASS" if sp and npass == len(sp) else "FAIL"])
+        out += [C.md_table(["problem", "method", "equal-error speed-up (range over rtols, interpolated "
                             "points only)", "rtols ≥ 100×", "same-rtol speed-up range",
                             "target"], tab), ""]
         # nfev agreement with scipy RK45 (same controller)
@@ -385,36 +366,7 @@ def report(api_rows, njit_rows, startup, info, api_note):
                 "included (the 2 are the initial evaluation and the initial-step heuristic). "
                 "The target column judges step/(6 RHS chained).", ""]
 
-    if startup:
-        out += ["### Start-up (fresh processes, `bench/_startup_child.py`)", "",
-                "Times from the start of the child script (before `import numpy`). `cold`: "
-                "empty `NUMBA_CACHE_DIR`; `warm`: a second process with the same cache dir. "
-                "api = `solve_ivp` on (a) then (b); kernel = `make_solver` + `S.integrate` "
-                "from Python on (a).", ""]
-        keys = [("import", "import granflow_fast.integrate"),
-                ("api_first", "first solve_ivp result (a)"),
-                ("api_second", "+ first solve_ivp result (b)"),
-                ("api_warm", "solve_ivp (a) again (warm call)"),
-                ("kernel_first_from_its_start", "make_solver + first S.integrate (a)"),
-                ("kernel_warm", "S.integrate (a) again"),
-                ("process_wall", "whole child process (wall)"),
-                ("cache_files", "files in the cache dir afterwards")]
-        tab = []
-        for k, label in keys:
-            cells = []
-            for mode in ("cold", "warm"):
-                v = startup.get(mode, {}).get(k)
-                if v is None:
-                    cells.append("–")
-                elif k == "cache_files":
-                    cells.append(str(v))
-                else:
-                    cells.append(C.fmt_time(v))
-            tab.append([label] + cells)
-        out += [C.md_table(["", "cold cache (compile)", "warm cache"], tab), ""]
-        for mode in ("cold", "warm"):
-            if "error" in startup.get(mode, {}):
-                out += [f"{mode} run failed:", "```", startup[mode]["error"], "```", ""]
+    out += ["Compile and start-up times: `bench/bench_startup.py` (`results/startup.md`).", ""]
     return "\n".join(out)
 
 
@@ -423,10 +375,11 @@ def plot(api_rows):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    styles = {"granflow": "o-", "scipy-RK45": "s--", "scipy-DOP853": "^:"}
+    styles = {"granflow": "o-", "scipy-RK45": "s--", "scipy-DOP853": "^:",
+              EXTRA_A: "x-"}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, problem in zip(axes, PROBLEMS):
-        for method in METHODS:
+        for method in METHODS + ((EXTRA_A,) if problem == PROBLEMS[0] else ()):
             pts = [(r["t_min"], r["err"]) for r in api_rows
                    if r["problem"] == problem and r["method"] == method]
             ax.loglog([t for t, _ in pts], [max(e, 1e-17) for _, e in pts], styles[method],
@@ -443,10 +396,6 @@ def plot(api_rows):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--skip-startup", action="store_true",
-                    help="skip the fresh-process compile/start-up measurement")
-    opts = ap.parse_args()
     info = C.machine_info()
     C.print_flush(C.machine_md(info))
     from granflow_fast import integrate
@@ -454,11 +403,10 @@ def main():
     api_note = "" if solve_ivp_fast else "granflow_fast.integrate.solve_ivp is not importable"
     api_rows = part_api(solve_ivp_fast) if solve_ivp_fast else []
     njit_rows = part_njit()
-    startup = {} if opts.skip_startup else part_startup()
-    md = report(api_rows, njit_rows, startup, info, api_note)
+    md = report(api_rows, njit_rows, info, api_note)
     (C.RESULTS / "integrator.md").write_text(md)
     (C.RESULTS / "integrator.json").write_text(json.dumps(
-        dict(machine=info, api=api_rows, njit=njit_rows, startup=startup), indent=1))
+        dict(machine=info, api=api_rows, njit=njit_rows), indent=1))
     if api_rows:
         plot(api_rows)
     C.print_flush(md)

@@ -21,6 +21,7 @@ import _common as C
 SCRIPTS = [
     ("bench_integrator.py", "integrator.md"),
     ("bench_noslip.py", "noslip.md"),
+    ("bench_startup.py", "startup.md"),
 ]
 
 
