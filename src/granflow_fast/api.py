@@ -391,6 +391,8 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
         extra["profile_h"] = np.concatenate([hs_b, h_m])
         extra["profile_w"] = np.concatenate(
             [w_wall + C0 * v0 * 2.0 / 3.0 * (h_b**1.5 - hs_b**1.5), w_m])
+        with np.errstate(divide="ignore"):
+            extra["profile_psi"] = np.log(np.concatenate([np.full(hs_b.size, v0), v_s]))
         delta = np.empty_like(z_s)
         eta_t = np.empty_like(z_s)
         shoot_many = mz.builtin_shoot_many if builtin else law.matching.shoot_many
@@ -488,3 +490,109 @@ def flow_net(theta_deg, *, law=None, n_iso=8, n_xi=9, rtol=1e-9):
         dz = {"x": lam * curve[:, 0], "y": lam * curve[:, 1], "Lambda": lam, "R": R}
     return {"iso": iso, "xi": xi_lines, "boundary": (hb * x1, hb * y1),
             "h_bagnold_over_a": hb, "deadzone": dz}
+
+
+def _line_points(t, beta, v, c0, law, K, builtin, rtol, per_step=4):
+    """(ξ, η) points of one traced iso-line (units of its axis depth h)."""
+    p = law.params
+    if builtin:
+        out = ch.builtin_trace_line_dense_bv(t, beta, v, c0, p, rtol, ch.ETA_SWITCH)
+    else:
+        out = K.trace_line_dense(t, beta, v, c0, p, rtol, ch.ETA_SWITCH, K.workspaces())
+    st, kind, ts1, ys1, Qs1, us2, ys2, Qs2 = out
+    if st != ch.OK:
+        raise RuntimeError(f"iso-line trace failed (status {st})")
+    _, y1 = sample_trajectory(ts1, ys1, Qs1, per_step)
+    xi = y1[:, 0]
+    eta = 1.0 - y1[:, 1]
+    if us2.size:
+        u2, y2 = sample_trajectory(us2, ys2, Qs2, per_step)
+        xi = np.concatenate([xi, y2[1:, 0]])
+        eta = np.concatenate([eta, u2[1:] ** 2])
+    return xi, eta
+
+
+def velocity_field(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None,
+                   nx=101, ny=81, n_lines=40, rtol=None):
+    """The rough-wall velocity field w(x, y) on a grid (the three zones of Sect. 4.2).
+
+    Iso-velocity lines are traced at ``n_lines`` depths of the matching zone (and the
+    self-similar Bagnold lines above), then ``w`` is interpolated linearly between them
+    (``scipy.interpolate.griddata``).  Below the line from ``(0, h_max)`` (the dead zone)
+    ``w = 0``.
+
+    Returns
+    -------
+    dict
+        ``x`` (nx,), ``y`` (ny,) [m] over the half channel ``0 <= x <= a``,
+        ``0 <= y <= 1.1 h_max``; ``w`` (ny, nx) [m/s]; ``zone`` (ny, nx) int: 0 Bagnold,
+        1 matching, 2 dead; the boundaries ``bagnold_line`` and ``hmax_line`` as (x, y) arrays
+        [m]; and the :class:`ChannelResult` ``result``.
+    """
+    from scipy.interpolate import griddata
+
+    from .physics import matching as mz
+
+    r = solve_channel(theta_deg, half_width=half_width, diameter=diameter, g=g, law=law,
+                      wall="rough", rtol=rtol, profiles=True)
+    if not r.success:
+        raise ValueError(f"no field: {r.message}")
+    law = r.law
+    K, builtin = _kernels_for(law)
+    t = r.tan_theta
+    a = r.half_width
+    p = law.params
+    rtol_in = r.rtol * mz.INNER_RTOL_FACTOR
+    pts, vals = [], []
+    # Bagnold zone: copies of the unit line, w from the axis profile
+    unit = bagnold_line(theta_deg, law=law, rtol=max(rtol_in, 1e-12))
+    h_ax, w_ax = r.profile_h, r.profile_w
+    for h in np.linspace(0.0, r.h_bagnold, 16)[1:]:
+        w = np.interp(h, h_ax, w_ax)
+        pts.append(np.column_stack([h * unit["x"], h * unit["y"]]))
+        vals.append(np.full(unit["x"].size, w))
+    bag = (r.h_bagnold * unit["x"], r.h_bagnold * unit["y"])
+    # matching zone: shoot at depths between h_B and h_max, trace each line
+    zs = np.log(np.linspace(r.h_bagnold, r.h_max, n_lines + 1)[1:] / a)
+    hs = a * np.exp(zs)
+    # v = e^ψ on the axis, interpolated in the march's dense samples
+    vs = np.interp(hs, h_ax, np.exp(r.profile_psi))
+    vs[-1] = 0.0
+    delta = np.empty_like(zs)
+    eta_t = np.empty_like(zs)
+    shoot_many = mz.builtin_shoot_many if builtin else law.matching.shoot_many
+    shoot_many(t, p, rtol_in, vs, np.ascontiguousarray(zs), delta, eta_t)
+    hmax_line = None
+    for h, v, d in zip(hs, vs, delta):
+        if not math.isfinite(d):
+            continue
+        beta = float(ch.BUILTIN.beta_star(v, t, p) if builtin else K.beta_star(v, t, p)) - d
+        c0 = 2.0 * float(K.Jn_I(law.I_ref * v, p)) * d
+        xi, eta = _line_points(t, beta, v, c0, law, K, builtin, rtol_in)
+        w = np.interp(h, h_ax, w_ax)
+        pts.append(np.column_stack([h * xi, h * eta]))
+        vals.append(np.full(xi.size, w))
+        hmax_line = (h * xi, h * eta)
+    pts.append(np.array([[0.0, 0.0]]))
+    vals.append(np.array([r.v_max]))
+    P_all = np.concatenate(pts)
+    V_all = np.concatenate(vals)
+    x = np.linspace(0.0, a, nx)
+    y = np.linspace(0.0, 1.1 * r.h_max, ny)
+    X, Y = np.meshgrid(x, y)
+    W = griddata(P_all, V_all, (X, Y), method="linear")
+    # zones from the boundary lines (depth of the line at each x; beyond its end: the wall)
+    def depth_of(line, xq):
+        lx, ly = line
+        order = np.argsort(lx)
+        return np.interp(xq, lx[order], ly[order], right=ly[order][-1])
+
+    y_bag = depth_of(bag, x)
+    y_max = depth_of(hmax_line, x)
+    zone = np.where(Y <= y_bag[None, :], 0, np.where(Y <= y_max[None, :], 1, 2))
+    gaps = np.isnan(W) & (zone < 2)  # outside the convex hull of the traced points
+    if np.any(gaps):
+        W[gaps] = griddata(P_all, V_all, (X[gaps], Y[gaps]), method="nearest")
+    W = np.where(zone == 2, 0.0, W)
+    return {"x": x, "y": y, "w": W, "zone": zone, "bagnold_line": bag, "hmax_line": hmax_line,
+            "result": r}

@@ -146,7 +146,12 @@ def _cmd_solve(ns):
         from . import plotting
 
         try:
-            plotting.plot_flow_net(api.flow_net(ns.theta, law=law), ns.plot, ns.theta)
+            if r.wall == "no-slip":
+                plotting.plot_flow_net(api.flow_net(ns.theta, law=law), ns.plot, ns.theta)
+            else:
+                plotting.plot_field(api.velocity_field(
+                    ns.theta, half_width=ns.half_width, diameter=ns.diameter, g=ns.g, law=law,
+                    rtol=ns.rtol), ns.plot)
         except OSError as exc:
             return _fail(f"cannot write {ns.plot}: {exc}")
     lines = [f"granular channel flow, theta = {r.theta_deg:g} deg, wall = {r.wall}, law = {law!r}",
@@ -239,7 +244,8 @@ def build_parser():
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--profiles", metavar="FILE.csv",
                    help="write the axis and wall velocity profiles as CSV")
-    s.add_argument("--plot", metavar="FILE", help="draw the flow net and zones (Fig. 6) into FILE")
+    s.add_argument("--plot", metavar="FILE",
+                   help="draw the velocity field (rough) or the flow net (no-slip, Fig. 6) into FILE")
     s.set_defaults(func=_cmd_solve)
 
     f = sub.add_parser("phase", help="psi phase diagram (Eq. 30, Fig. 4)")

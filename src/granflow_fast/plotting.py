@@ -125,3 +125,66 @@ def plot_flow_net(net, path, theta_deg):
     ax.set_title(f"Fig. 6: flowing and non-flowing zones, θ = {theta_deg:g}°")
     ax.legend(fontsize=8, loc="lower center")
     _save(fig, path)
+
+
+def plot_profiles(result, path):
+    """Fig. 10: velocity on the axis (x = 0) and sliding velocity on the wall (x = ±a).
+
+    Depth scaled by a, velocity by sqrt(g a); the circle marks the start of the matching
+    zone, where the axis velocity equals the wall velocity at the surface.
+    """
+    a = result.half_width
+    scale = math.sqrt(result.g * a)
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    ax.plot(result.profile_w / scale, result.profile_h / a, "k-", label="axis, x = 0")
+    if result.wall_y is not None:
+        ax.plot(result.wall_w / scale, result.wall_y / a, "k--", label="wall, x = ±a")
+        ax.plot([result.w_wall_surface / scale], [result.h_bagnold / a], "ko", mfc="none",
+                ms=8, label="start of the matching: w = w(±a, 0)")
+    ax.set_ylim(1.05 * result.profile_h.max() / a, 0)
+    ax.set_xlabel("w / sqrt(g a)")
+    ax.set_ylabel("depth / a")
+    ax.set_title(f"Fig. 10: profiles, θ = {result.theta_deg:g}°")
+    ax.legend(fontsize=8, loc="lower right")
+    _save(fig, path)
+
+
+def plot_profile_family(results, path):
+    """Fig. 11: axis profiles for several slopes; circles at the Bagnold-zone limit."""
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    for r in results:
+        a = r.half_width
+        scale = math.sqrt(r.g * a)
+        line, = ax.plot(r.profile_w / scale, r.profile_h / a,
+                        label=f"tanθ = {r.tan_theta:.4f} ({r.tan_theta / r.law.tan_range[1]:.3f} μ2)")
+        wb = np.interp(r.h_bagnold, r.profile_h, r.profile_w)
+        ax.plot([wb / scale], [r.h_bagnold / a], "o", mfc="none", color=line.get_color())
+    ax.invert_yaxis()
+    ax.set_xlabel("w(0, y) / sqrt(g a)")
+    ax.set_ylabel("depth / a")
+    ax.set_title("Fig. 11: axis velocity profiles from μs to μ2")
+    ax.legend(fontsize=7)
+    _save(fig, path)
+
+
+def plot_field(field, path):
+    """The velocity field w(x, y) over the cross-section with the three zones."""
+    x, y, w = field["x"], field["y"], field["w"]
+    r = field["result"]
+    a = r.half_width
+    xx = np.concatenate([-x[::-1], x[1:]]) / a
+    ww = np.concatenate([w[:, ::-1], w[:, 1:]], axis=1)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    levels = np.linspace(0.0, np.nanmax(ww), 21)
+    cs = ax.contourf(xx, y / a, ww, levels=levels, cmap="viridis")
+    fig.colorbar(cs, ax=ax, label="w [m/s]")
+    for (lx, ly), style, label in ((field["bagnold_line"], "w-", "Bagnold zone"),
+                                   (field["hmax_line"], "w--", "end of the matching zone")):
+        ax.plot(lx / a, ly / a, style, lw=1.2, label=label)
+        ax.plot(-lx / a, ly / a, style, lw=1.2)
+    ax.set_ylim(y[-1] / a, 0)
+    ax.set_xlabel("x / a")
+    ax.set_ylabel("y / a (depth)")
+    ax.set_title(f"velocity field, rough wall, θ = {r.theta_deg:g}° (dead zone: w = 0)")
+    ax.legend(fontsize=8, loc="lower center")
+    _save(fig, path)

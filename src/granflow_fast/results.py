@@ -97,7 +97,8 @@ class ChannelResult:
     slip (Sect. 4.2.2), and ``h_max`` (depth of the flow on the axis), ``w_wall_surface``
     (sliding velocity at the top of the wall) and ``Lambda_mu_s`` (the constant-friction dead
     zone depth over a for μ = μs, Eq. 14) are set; ``q_paper`` stays the no-slip Eq. 39.
-    Profiles: ``profile_h``/``profile_w`` on the axis, ``wall_y``/``wall_w`` on the wall.
+    Profiles: ``profile_h``/``profile_w`` on the axis with ``profile_psi`` = ψ(h) (Eq. 29;
+    -inf at h_max), ``wall_y``/``wall_w`` on the wall.
     """
 
     status: str
@@ -129,6 +130,7 @@ class ChannelResult:
     law: object = field(repr=False, default=None)
     profile_h: np.ndarray = field(repr=False, default=None)
     profile_w: np.ndarray = field(repr=False, default=None)
+    profile_psi: np.ndarray = field(repr=False, default=None)
     wall_y: np.ndarray = field(repr=False, default=None)
     wall_w: np.ndarray = field(repr=False, default=None)
 

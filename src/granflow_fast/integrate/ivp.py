@@ -385,9 +385,11 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
 
     # Compile fun (and the events) on their own first: an error then names
     # the culprit, and the result's shape can be checked.
+    # (numba raises TypingError, or a plain TypeError for a wrong number of
+    # arguments.)
     try:
         value = fun(t0, y0.copy(), *args)
-    except NumbaError as exc:
+    except (NumbaError, TypeError) as exc:
         raise _compile_error("fun", exc) from exc
     if np.shape(value) != (n,):
         raise ValueError(f"fun must return an array of shape ({n},) like y0; "
@@ -395,7 +397,7 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     for i, event in enumerate(events):
         try:
             g = event(t0, y0.copy(), *args)
-        except NumbaError as exc:
+        except (NumbaError, TypeError) as exc:
             raise _compile_error(f"event {i}", exc) from exc
         if np.ndim(g) != 0 or np.iscomplexobj(g):
             raise ValueError(f"event {i} must return a real scalar, got "

@@ -428,3 +428,9 @@ def builtin_phase_curve(tan_theta, p, psi, B_star_out, B_max_out):
         H = math.exp(-2.0 * psi[i])
         B_star_out[i] = _B_star(H, tan_theta, p)
         B_max_out[i] = _B_max(H, tan_theta, p)
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_trace_line_dense_bv(tan_theta, beta, v, c0, p, rtol, eta_switch):
+    """:func:`trace_line_dense` in the (β, v) variables, for the built-in laws."""
+    return _trace_line_dense(tan_theta, beta, v, c0, p, rtol, eta_switch, _workspaces())
