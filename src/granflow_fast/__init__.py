@@ -2,6 +2,26 @@
 
 de Ryck, Ansart & Dodds, "Granular flows down inclined channels with a
 strain-rate dependent friction coefficient. Part I: Non-cohesive materials".
+
+Main entry points: :func:`solve_channel` (Sect. 4), :func:`solve_deadzone`
+(Sect. 3), :func:`phase_diagram` (Eq. 30), and the compiled integrator
+:func:`solve_ivp`.
 """
 
 __version__ = "0.1.0"
+
+from .api import (bagnold_line, characteristic_curve, flow_net, inertial_number_equilibrium,
+                  lambda_eq14, phase_diagram, solve_channel, solve_deadzone, thin_layer_profile,
+                  velocity_field)
+from .rheology import CustomLaw, JopLaw, LinearLaw
+
+try:  # the Python front end of the integrator (integrate/ivp.py)
+    from .integrate import solve_ivp
+except ImportError:  # pragma: no cover - during development only
+    pass
+
+__all__ = [
+    "solve_channel", "solve_deadzone", "phase_diagram", "bagnold_line", "flow_net",
+    "velocity_field", "thin_layer_profile", "inertial_number_equilibrium", "lambda_eq14",
+    "characteristic_curve", "JopLaw", "LinearLaw", "CustomLaw", "solve_ivp",
+]
