@@ -14,7 +14,12 @@ that calls ``fun`` as a *free variable* has neither problem.  So
 functions, and a module-level ``@njit(cache=True)`` caller of those closures
 is cached as a whole.  The closures' own entry points, called directly from
 Python, are compiled again in each new process: their cache key hashes the
-pickled dispatchers they close over, which differ between processes.
+pickled dispatchers they close over, which differ between processes, so they
+are not cached at all (``CACHE_CLOSURES``).
+
+numba does not track dependencies across modules: a cached caller keeps the
+integrator it was compiled with until its own file changes or its cache is
+cleared.
 
 Compile-time notes (measured with numba 0.68, they shaped the code): each
 jitted function re-optimises, when it is finalised, all the code it links in,
@@ -73,6 +78,13 @@ ROOT_MAX_ITER = 200
 # non-finite trials (step cut by 0.2**10 ~ 1e-7) the derivative itself is
 # taken to be non-finite and the integration stops with NON_FINITE.
 NONFINITE_MAX_RETRIES = 10
+# numba's cache for the closures built by make_solver.  Off on purpose: their
+# cache key hashes the pickled dispatchers they close over, which differ in
+# every process, so an entry is never found again, and with cache=True every
+# process that compiles them (e.g. each solve_ivp session) writes ~1 MB of new,
+# dead cache files (measured).  A module-level @njit(cache=True) caller of the
+# closures is cached and reloaded in a new process either way (measured).
+CACHE_CLOSURES = False
 # First allocation of the trajectory in integrate_dense, in steps; it grows by
 # doubling.
 DENSE_INITIAL_CAPACITY = 64
@@ -409,12 +421,12 @@ def _no_more_events_one(e, t, y, args):
 
 def _link_event(ev, rest_all, rest_one):
 
-    @njit(cache=True, inline="always")
+    @njit(cache=CACHE_CLOSURES, inline="always")
     def eval_all(t, y, args, out, k):
         out[k] = ev(t, y, *args)
         rest_all(t, y, args, out, k + 1)
 
-    @njit(cache=True, inline="always")
+    @njit(cache=CACHE_CLOSURES, inline="always")
     def eval_one(e, t, y, args):
         if e == 0:
             return float(ev(t, y, *args))
@@ -454,7 +466,9 @@ def make_solver(fun, events=(), inplace=False):
     Returns
     -------
     Solver
-        Namedtuple of ``@njit(cache=True)`` functions:
+        Namedtuple of ``@njit`` functions.  They are compiled per process
+        when called from Python (see ``CACHE_CLOSURES``); a module-level
+        ``@njit(cache=True)`` function that calls them is cached with them.
 
         ``workspace(n, n_events, ev_capacity) -> Workspace``
             Allocate all arrays once; reuse them for any number of solves.
@@ -558,17 +572,17 @@ def make_solver(fun, events=(), inplace=False):
     eval_all, eval_one = _make_event_evaluators(events)
 
     if inplace:
-        @njit(cache=True, inline="always")
+        @njit(cache=CACHE_CLOSURES, inline="always")
         def rhs(t, y, out, args):
             fun(t, y, out, *args)
     else:
-        @njit(cache=True, inline="always")
+        @njit(cache=CACHE_CLOSURES, inline="always")
         def rhs(t, y, out, args):
             value = fun(t, y, *args)
             for i in range(out.shape[0]):
                 out[i] = value[i]
 
-    @njit(cache=True)
+    @njit(cache=CACHE_CLOSURES)
     def workspace(n, n_events, ev_capacity):
         if n_events != n_ev:
             raise ValueError("n_events differs from the number of event "
@@ -577,7 +591,7 @@ def make_solver(fun, events=(), inplace=False):
             raise ValueError("need n >= 1 and ev_capacity >= 0")
         return _allocate_workspace(n, n_events, ev_capacity)
 
-    @njit(cache=True)
+    @njit(cache=CACHE_CLOSURES)
     def start(t0, t_bound, y0, args, rtol, atol, first_step, max_step, y, f,
               ys, f_new, g_left, counts):
         # Set-up: y, f = f(t0, y0), the initial |h| and the initial event
@@ -608,7 +622,7 @@ def make_solver(fun, events=(), inplace=False):
             eval_all(t0, y, args, g_left, 0)
         return 0, h_abs, nfev
 
-    @njit(cache=True)
+    @njit(cache=CACHE_CLOSURES)
     def locate_root(e, t_a, t_b, g_a, g_b, t_old, h, args, y_old, Q, yd):
         # Brent's method on g(t) = ev_e(t, y_dense(t)) in [t_a, t_b], where
         # g_a * g_b < 0.  Returns the end of the final bracket on the far side
@@ -632,7 +646,7 @@ def make_solver(fun, events=(), inplace=False):
             return b
         return c
 
-    @njit(cache=True)
+    @njit(cache=CACHE_CLOSURES)
     def handle_events(t_old, t_new, h, args, direction, terminal, n_sub,
                       y_old, y_new, yd, Q, g_l, g_r, cand_t, cand_e, counts,
                       t_ev, y_ev):
@@ -705,7 +719,7 @@ def make_solver(fun, events=(), inplace=False):
             t_l = t_r
         return False, t_new, -1, overflow
 
-    @njit(cache=True, inline="always")
+    @njit(cache=CACHE_CLOSURES, inline="always")
     def run(t0, t_bound, y0, args, rtol, atol, first_step, max_step,
             max_steps, direction, terminal, n_sub, ws, store, ts, ys_out, Qs):
         # The driver of integrate (store=False) and integrate_dense
@@ -885,7 +899,7 @@ def make_solver(fun, events=(), inplace=False):
                 h_abs, event)
         return status, t, nfev, n_steps, ts, ys_out, Qs, m
 
-    @njit(cache=True)
+    @njit(cache=CACHE_CLOSURES)
     def integrate(t0, t_bound, y0, args, rtol, atol, first_step, max_step,
                   max_steps, direction, terminal, n_sub, ws):
         # ws.info_f, ws.K and ws.y_ev stand in for the unused trajectory
@@ -896,7 +910,7 @@ def make_solver(fun, events=(), inplace=False):
             ws.K, ws.y_ev)
         return status, t, nfev, n_steps
 
-    @njit(cache=True)
+    @njit(cache=CACHE_CLOSURES)
     def integrate_dense(t0, t_bound, y0, args, rtol, atol, first_step,
                         max_step, max_steps, direction, terminal, n_sub, ws):
         n = y0.shape[0]
