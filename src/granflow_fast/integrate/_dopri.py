@@ -403,6 +403,23 @@ def _brent_update(a, fa, b, fb, c, fc, d, e_prev, tol):
     return a, fa, b, fb, c, fc, d, e_prev, False
 
 
+@njit(cache=True)
+def _is_crossing(g_a, g_b, direction):
+    # Does an event with values g_a, g_b at the ends of a sub-interval cross
+    # in it, counting only the direction asked for?  A sub-interval that
+    # starts at an exact zero (or NaN) holds no new crossing: the zero was
+    # counted in the sub-interval it ended; one that ends at an exact zero
+    # does.
+    if not (g_a < 0.0 or g_a > 0.0) or g_b != g_b:
+        return False
+    if g_b != 0.0 and (g_a > 0.0) == (g_b > 0.0):
+        return False
+    rising = g_a < 0.0
+    if (direction > 0 and not rising) or (direction < 0 and rising):
+        return False
+    return True
+
+
 # ---------------------------------------------------------------------------
 # Event-function chains.  A closure per event, each calling the next one as a
 # free variable, evaluates any number of events without exec (exec'd source
@@ -647,76 +664,58 @@ def make_solver(fun, events=(), inplace=False):
         return c
 
     @njit(cache=CACHE_CLOSURES)
-    def handle_events(t_old, t_new, h, args, direction, terminal, n_sub,
-                      y_old, y_new, yd, Q, g_l, g_r, cand_t, cand_e, counts,
-                      t_ev, y_ev):
-        # Sample, locate and record the events of the accepted step from
-        # (t_old, y_old) to (t_new, y_new), Q its dense output.  Returns
+    def handle_crossings(t_l, t_r, t_old, t_new, h, args, direction,
+                         terminal, y_old, y_new, yd, Q, g_l, g_r, cand_t,
+                         cand_e, counts, t_ev, y_ev):
+        # Locate and record, in time order, the events that cross in the
+        # sub-interval [t_l, t_r] of the accepted step from (t_old, y_old) to
+        # (t_new, y_new), Q its dense output; g_l, g_r are the event values
+        # at t_l, t_r.  Called only when some event crosses there.  Returns
         # (stopped, t_stop, event, overflow); when stopped, yd holds the
         # state at t_stop.
         capacity = t_ev.shape[1]
         n = y_old.shape[0]
         sgn = 1.0 if h > 0 else -1.0
-        overflow = False
-        t_l = t_old
-        for j in range(1, n_sub + 1):
-            if j == n_sub:
-                t_r = t_new
-                eval_all(t_r, y_new, args, g_r, 0)
+        n_found = 0
+        for e in range(n_ev):
+            g_a = g_l[e]
+            g_b = g_r[e]
+            if not _is_crossing(g_a, g_b, direction[e]):
+                continue
+            if g_b == 0.0:
+                root = t_r
             else:
-                t_r = t_old + (j / n_sub) * h
-                dense_eval(t_r, t_old, h, y_old, Q, yd)
-                eval_all(t_r, yd, args, g_r, 0)
-            n_found = 0
-            for e in range(n_ev):
-                g_a = g_l[e]
-                g_b = g_r[e]
-                # A sub-interval that starts at an exact zero (or NaN) holds
-                # no new crossing: the zero was counted where it was reached.
-                if not (g_a < 0.0 or g_a > 0.0) or g_b != g_b:
-                    continue
-                if g_b != 0.0 and (g_a > 0.0) == (g_b > 0.0):
-                    continue
-                rising = g_a < 0.0
-                if (direction[e] > 0 and not rising) or (
-                        direction[e] < 0 and rising):
-                    continue
-                if g_b == 0.0:
-                    root = t_r
-                else:
-                    root = locate_root(e, t_l, t_r, g_a, g_b, t_old, h, args,
-                                       y_old, Q, yd)
-                # Insert into the time-ordered candidates (ties keep the
-                # event order).
-                k = n_found
-                while k > 0 and sgn * cand_t[k - 1] > sgn * root:
-                    cand_t[k] = cand_t[k - 1]
-                    cand_e[k] = cand_e[k - 1]
-                    k -= 1
-                cand_t[k] = root
-                cand_e[k] = e
-                n_found += 1
-            for k in range(n_found):
-                e = cand_e[k]
-                root = cand_t[k]
-                if root == t_new:
-                    _copy(y_new, yd)
-                else:
-                    dense_eval(root, t_old, h, y_old, Q, yd)
-                count = counts[e]
-                if count < capacity:
-                    t_ev[e, count] = root
-                    for i in range(n):
-                        y_ev[e, count, i] = yd[i]
-                else:
-                    overflow = True
-                count += 1
-                counts[e] = count
-                if terminal[e] > 0 and count >= terminal[e]:
-                    return True, root, e, overflow
-            for e in range(n_ev):
-                g_l[e] = g_r[e]
-            t_l = t_r
+                root = locate_root(e, t_l, t_r, g_a, g_b, t_old, h, args,
+                                   y_old, Q, yd)
+            # Insert into the time-ordered candidates (ties keep the event
+            # order).
+            k = n_found
+            while k > 0 and sgn * cand_t[k - 1] > sgn * root:
+                cand_t[k] = cand_t[k - 1]
+                cand_e[k] = cand_e[k - 1]
+                k -= 1
+            cand_t[k] = root
+            cand_e[k] = e
+            n_found += 1
+        overflow = False
+        for k in range(n_found):
+            e = cand_e[k]
+            root = cand_t[k]
+            if root == t_new:
+                _copy(y_new, yd)
+            else:
+                dense_eval(root, t_old, h, y_old, Q, yd)
+            count = counts[e]
+            if count < capacity:
+                t_ev[e, count] = root
+                for i in range(n):
+                    y_ev[e, count, i] = yd[i]
+            else:
+                overflow = True
+            count += 1
+            counts[e] = count
+            if terminal[e] > 0 and count >= terminal[e]:
+                return True, root, e, overflow
         return False, t_new, -1, overflow
 
     @njit(cache=CACHE_CLOSURES, inline="always")
@@ -743,6 +742,8 @@ def make_solver(fun, events=(), inplace=False):
         err = ws.error
         yd = ws.y_dense
         Q = ws.Q
+        g_l = ws.g_left
+        g_r = ws.g_right
         info_f = ws.info_f
         _check_inputs(y0, atol, direction, terminal, n_sub, n_ev, K, y, Q,
                       ws.ev_count, ws.t_ev, ws.y_ev)
@@ -757,7 +758,7 @@ def make_solver(fun, events=(), inplace=False):
         info_f[INFO_T_OLD] = t
         code, h_abs, nfev = start(t, t_bound, y0, args, rtol, atol,
                                   first_step, max_step, y, f, ys, f_new,
-                                  ws.g_left, ws.ev_count)
+                                  g_l, ws.ev_count)
         if code != 0 or t == t_bound:
             _finish(info_f, ws.info_i, code, t, nfev, 0, 0, h_abs, -1)
             return code, t, nfev, 0, ts, ys_out, Qs, m
@@ -857,28 +858,60 @@ def make_solver(fun, events=(), inplace=False):
             info_f[INFO_H_LAST] = h
             info_f[INFO_T_OLD] = t
 
-            if n_ev > 0 or store:
-                _dense_coefficients(K, Q)
             if store and m == Qs.shape[0]:
                 ts, ys_out, Qs = _grow(ts, ys_out, Qs)
+            # Events: sample them at n_sub + 1 points of the step (the ends
+            # reuse the neighbouring steps' values) and hand a sub-interval
+            # to handle_crossings only if some event crosses in it.  Q is
+            # computed only when needed.
+            have_q = False
+            stopped = False
+            t_stop = t_new
             if n_ev > 0:
-                stopped, t_stop, event, ovf = handle_events(
-                    t, t_new, h, args, direction, terminal, n_sub, y, y_new,
-                    yd, Q, ws.g_left, ws.g_right, ws.cand_t, ws.cand_e,
-                    ws.ev_count, ws.t_ev, ws.y_ev)
-                overflow = overflow or ovf
-                if stopped:
-                    if store:
-                        _store_truncated_segment(t, h, t_stop, Q, Qs[m])
-                        ts[m + 1] = t_stop
-                        for i in range(n):
-                            ys_out[m + 1, i] = yd[i]
-                        m += 1
+                t_l = t
+                for j in range(1, n_sub + 1):
+                    if j == n_sub:
+                        t_r = t_new
+                        eval_all(t_r, y_new, args, g_r, 0)
+                    else:
+                        if not have_q:
+                            _dense_coefficients(K, Q)
+                            have_q = True
+                        t_r = t + (j / n_sub) * h
+                        dense_eval(t_r, t, h, y, Q, yd)
+                        eval_all(t_r, yd, args, g_r, 0)
+                    crossing = False
+                    for e in range(n_ev):
+                        if _is_crossing(g_l[e], g_r[e], direction[e]):
+                            crossing = True
+                    if crossing:
+                        if not have_q:
+                            _dense_coefficients(K, Q)
+                            have_q = True
+                        stopped, t_stop, event, ovf = handle_crossings(
+                            t_l, t_r, t, t_new, h, args, direction, terminal,
+                            y, y_new, yd, Q, g_l, g_r, ws.cand_t, ws.cand_e,
+                            ws.ev_count, ws.t_ev, ws.y_ev)
+                        overflow = overflow or ovf
+                        if stopped:
+                            break
+                    for e in range(n_ev):
+                        g_l[e] = g_r[e]
+                    t_l = t_r
+            if store and not have_q:
+                _dense_coefficients(K, Q)
+            if stopped:
+                if store:
+                    _store_truncated_segment(t, h, t_stop, Q, Qs[m])
+                    ts[m + 1] = t_stop
                     for i in range(n):
-                        y[i] = yd[i]
-                    t = t_stop
-                    status = TERMINATED
-                    break
+                        ys_out[m + 1, i] = yd[i]
+                    m += 1
+                for i in range(n):
+                    y[i] = yd[i]
+                t = t_stop
+                status = TERMINATED
+                break
             if store:
                 ts[m + 1] = t_new
                 for i in range(n):
