@@ -23,9 +23,10 @@ cleared.
 
 Compile-time notes (measured with numba 0.68, they shaped the code): each
 jitted function re-optimises, when it is finalised, all the code it links in,
-so a deep call tree is compiled several times over; the tiny closures are
-therefore inlined at the numba-IR level (``inline="always"``), which deep-copies
-the callee's IR per call site and is only cheap for small functions.  Slice
+so a deep call tree is compiled several times over.  The small closures,
+and the driver ``run`` into its two entry points, are therefore inlined at
+the numba-IR level (``inline="always"``), which deep-copies the callee's IR
+per call site: cheap for small functions, and done once for the driver.  Slice
 assignment (``a[:] = b``) pulls in numba's string formatting for its error
 message and costs seconds; element loops are used instead.
 

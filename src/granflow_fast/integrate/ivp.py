@@ -186,16 +186,16 @@ def _validate_events(events):
                 "each event must be a numba.njit function "
                 f"ev(t, y, *args) -> float; event {i} is {event!r}")
         term = getattr(event, "terminal", None)
-        if term is None or term == 0:
-            terminal[i] = 0
-        elif (isinstance(term, numbers.Real) and int(term) == term
-              and term > 0):
-            terminal[i] = int(term)
-        else:
+        try:
+            count = int(term) if term is not None else 0
+            valid = term is None or (count == term and count >= 0)
+        except (TypeError, ValueError):
+            valid = False
+        if not valid:
             raise ValueError("The `terminal` attribute of each event must be "
                              "a boolean or positive integer.")
-        direction[i] = _as_float(getattr(event, "direction", 0),
-                                        "direction")
+        terminal[i] = count
+        direction[i] = _as_float(getattr(event, "direction", 0), "direction")
     return events, direction, terminal
 
 
