@@ -4,7 +4,8 @@ Timing protocol (docs/STYLE.md, "Benchmarks"): one warm-up call, then
 ``REPEATS`` repeats, each a loop of ``n_inner`` calls long enough to last at
 least ``MIN_REPEAT_SECONDS``; the time per call of a repeat is its duration
 divided by ``n_inner``.  We report the minimum (the least-disturbed estimate
-on a shared machine) and the median over the repeats.
+on a shared machine) and the median over the repeats.  Methods compared with
+each other are timed with their repeats interleaved (:func:`timeit_group`).
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ SLOW_CALL_SECONDS = 0.5
 SLOW_REPEATS = 3
 
 
-def timeit(fn, repeats=REPEATS, min_repeat=MIN_REPEAT_SECONDS):
-    """Time ``fn()``: returns ``(t_min, t_median, n_inner, n_repeats)`` per call [s]."""
+def _calibrate(fn, min_repeat):
+    """Warm-up, then the inner-loop count for one repeat of >= min_repeat seconds."""
     perf = time.perf_counter
     fn()  # warm-up (also compiles a jitted fn on its first call)
     # calibrate the inner loop by doubling (the warm-up may include compilation)
@@ -48,16 +49,38 @@ def timeit(fn, repeats=REPEATS, min_repeat=MIN_REPEAT_SECONDS):
             break
         n *= 2
     single = elapsed / n
-    n_inner = max(1, int(math.ceil(min_repeat / max(single, 1e-9))))
-    if single > SLOW_CALL_SECONDS:
-        repeats = min(repeats, SLOW_REPEATS)
-    per_call = []
-    for _ in range(repeats):
-        s = perf()
-        for _ in range(n_inner):
-            fn()
-        per_call.append((perf() - s) / n_inner)
-    return min(per_call), statistics.median(per_call), n_inner, repeats
+    return max(1, int(math.ceil(min_repeat / max(single, 1e-9)))), single
+
+
+def timeit_group(fns, repeats=REPEATS, min_repeat=MIN_REPEAT_SECONDS):
+    """Time several zero-argument functions with their repeats interleaved.
+
+    Repeat r of every function runs before repeat r + 1 of any, so that a change of
+    the machine's load during the measurement affects all of them alike and their
+    ratios stay meaningful.  Returns a list of ``(t_min, t_median, n_inner, n_repeats)``
+    per call [s], one per function.
+    """
+    perf = time.perf_counter
+    cal = [_calibrate(fn, min_repeat) for fn in fns]
+    reps = [min(repeats, SLOW_REPEATS) if single > SLOW_CALL_SECONDS else repeats
+            for _, single in cal]
+    per_call = [[] for _ in fns]
+    for r in range(max(reps)):
+        for i, fn in enumerate(fns):
+            if r >= reps[i]:
+                continue
+            n_inner = cal[i][0]
+            s = perf()
+            for _ in range(n_inner):
+                fn()
+            per_call[i].append((perf() - s) / n_inner)
+    return [(min(p), statistics.median(p), cal[i][0], reps[i])
+            for i, p in enumerate(per_call)]
+
+
+def timeit(fn, repeats=REPEATS, min_repeat=MIN_REPEAT_SECONDS):
+    """Time ``fn()``: returns ``(t_min, t_median, n_inner, n_repeats)`` per call [s]."""
+    return timeit_group([fn], repeats, min_repeat)[0]
 
 
 def cpu_model():

@@ -48,9 +48,6 @@ RTOLS = [10.0 ** -k for k in range(3, 13)]
 #: atol = ATOL_FACTOR * rtol for every method and component.
 ATOL_FACTOR = 1e-3
 METHODS = ("granflow", "scipy-RK45", "scipy-DOP853")
-#: Extra curve on problem (a): solve_ivp samples events at n_sub + 1 points of each step
-#: (default n_sub = 8); scipy only compares the step ends, which n_sub = 1 matches.
-EXTRA_A = "granflow-nsub1"
 PROBLEMS = ("constant-friction", "arenstorf")
 #: Target speed-up at equal error over scipy RK45 (Python API).
 TARGET_SPEEDUP = 100.0
@@ -58,8 +55,10 @@ TARGET_SPEEDUP = 100.0
 TARGET_STEP_RATIO = 2.0
 #: rtols of the njit step-cost measurement.
 STEP_RTOLS = (1e-6, 1e-9, 1e-12)
-#: Each njit measurement runs this long per repeat.
+#: Each njit measurement runs this long per repeat ...
 NJIT_REPEAT_SECONDS = 0.2
+#: ... in calls of an njit loop lasting about this long.
+NJIT_CALL_SECONDS = 0.01
 #: Event sub-intervals per step in the njit loop (1 = scipy's sign test at step ends).
 N_SUB = 1
 
@@ -79,12 +78,10 @@ def make_call(problem, method, rtol, solve_ivp_fast):
             assert sol.status == 1, (method, rtol, sol.status, sol.message)
             X_t = sol.y_events[0][0][0]
             return int(sol.nfev), abs(X_t - exact) / exact
-        if method.startswith("granflow"):
-            n_sub = 1 if method == EXTRA_A else 8
-
+        if method == "granflow":
             def call():
                 return solve_ivp_fast(P.cf_rhs, span, y0, args=args, events=P.cf_event,
-                                      rtol=rtol, atol=atol, n_sub=n_sub)
+                                      rtol=rtol, atol=atol)
         else:
             m = method.split("-")[1]
             fun, ev = P.cf_rhs.py_func, P.cf_event.py_func
@@ -117,15 +114,19 @@ def make_call(problem, method, rtol, solve_ivp_fast):
 def part_api(solve_ivp_fast):
     rows = []
     for problem in PROBLEMS:
-        methods = METHODS + ((EXTRA_A,) if problem == PROBLEMS[0] else ())
+        methods = METHODS
         for rtol in RTOLS:
+            calls, results = [], []
             for method in methods:
                 call, extract = make_call(problem, method, rtol, solve_ivp_fast)
-                nfev, err = extract(call())
-                t_min, t_med, n_in, n_rep = C.timeit(call)
+                calls.append(call)
+                results.append(extract(call()))
+            timings = C.timeit_group(calls)
+            for method, (nfev, err), (t_min, t_med, n_in, n_rep) in zip(methods, results,
+                                                                          timings):
                 rows.append(dict(problem=problem, rtol=rtol, method=method, nfev=nfev, err=err,
                                  t_min=t_min, t_median=t_med, n_inner=n_in, repeats=n_rep))
-                C.print_flush(f"  {problem:17s} {rtol:7.0e} {method:13s} nfev={nfev:6d} "
+                C.print_flush(f"  {problem:17s} {rtol:7.0e} {method:14s} nfev={nfev:6d} "
                               f"err={err:.2e} t_min={C.fmt_time(t_min)} "
                               f"t_med={C.fmt_time(t_med)} ({n_rep}x{n_in})")
     # speed-ups against scipy RK45
@@ -191,25 +192,19 @@ def make_rhs_loop(rhs):
     return rhs_chain, rhs_indep
 
 
-def _time_njit(fn, *args):
-    """(t_min, t_median) of fn(nrep, *args) / nrep, nrep chosen for NJIT_REPEAT_SECONDS."""
+def _njit_unit(fn, *args):
+    """A zero-argument call of ``fn(nrep, *args)`` lasting ~NJIT_CALL_SECONDS, and nrep."""
     fn(1, *args)
     nrep = 1
     while True:
         t = time.perf_counter()
         fn(nrep, *args)
         el = time.perf_counter() - t
-        if el > 0.02:
+        if el > 0.2 * NJIT_CALL_SECONDS:
             break
         nrep *= 4
-    nrep = max(1, int(nrep * NJIT_REPEAT_SECONDS / el))
-    per = []
-    for _ in range(C.REPEATS):
-        t = time.perf_counter()
-        out = fn(nrep, *args)
-        per.append((time.perf_counter() - t) / nrep)
-    per.sort()
-    return per[0], per[len(per) // 2], nrep, out
+    nrep = max(1, int(nrep * NJIT_CALL_SECONDS / el))
+    return (lambda: fn(nrep, *args)), nrep
 
 
 def part_njit():
@@ -238,49 +233,109 @@ def part_njit():
         ws = S.workspace(n, len(s["events"]), 1)
         loop = make_solve_loop(S.integrate)
         chain, indep = make_rhs_loop(s["rhs"])
-        rc_min, rc_med, _, _ = _time_njit(chain, 0.0, s["y_rhs"], s["args"])
-        ri_min, ri_med, _, _ = _time_njit(indep, 0.0, s["y_rhs"], s["args"])
+        # RHS loops and solve loops of all rtols timed with interleaved repeats, so that
+        # their ratio is not skewed by a change of the machine's load
+        units = [_njit_unit(chain, 0.0, s["y_rhs"], s["args"]),
+                 _njit_unit(indep, 0.0, s["y_rhs"], s["args"])]
+        counts = []
         for rtol in STEP_RTOLS:
             atol = np.full(n, ATOL_FACTOR * rtol)
             steps, nfev, _ = loop(1, s["t_bound"], s["y0"], s["args"], rtol, atol,
                                   s["direction"], s["terminal"], N_SUB, ws)
-            t_min, t_med, nrep, _ = _time_njit(loop, s["t_bound"], s["y0"], s["args"], rtol,
-                                               atol, s["direction"], s["terminal"], N_SUB, ws)
+            counts.append((int(steps), int(nfev)))
+            units.append(_njit_unit(loop, s["t_bound"], s["y0"], s["args"], rtol, atol,
+                                    s["direction"], s["terminal"], N_SUB, ws))
+        timings = C.timeit_group([u for u, _ in units], min_repeat=NJIT_REPEAT_SECONDS)
+        per = [(t[0] / nrep, t[1] / nrep) for t, (_, nrep) in zip(timings, units)]
+        (rc_min, rc_med), (ri_min, ri_med) = per[0], per[1]
+        for rtol, (steps, nfev), (t_min, t_med) in zip(STEP_RTOLS, counts, per[2:]):
             step_min, step_med = t_min / steps, t_med / steps
-
-            # the same solve called from Python (dispatch: unboxing ws, args, arrays)
-            def py_call(s=s, rtol=rtol, atol=atol):
-                return S.integrate(0.0, s["t_bound"], s["y0"], s["args"], rtol, atol, 0.0,
-                                   np.inf, 10_000_000, s["direction"], s["terminal"], N_SUB,
-                                   ws)
-            t_py = C.timeit(py_call)[0]
-            rows.append(dict(problem=name, rtol=rtol, n_steps=int(steps), nfev=int(nfev),
+            rows.append(dict(problem=name, rtol=rtol, n_steps=steps, nfev=nfev,
                              t_solve_min=t_min, t_solve_median=t_med,
                              step_min=step_min, step_median=step_med,
                              rhs_chain_min=rc_min, rhs_chain_median=rc_med,
                              rhs_indep_min=ri_min, rhs_indep_median=ri_med,
                              ratio=step_min / (6 * rc_min),
                              ratio_indep=step_min / (6 * ri_min),
-                             ratio_per_trial=(6 * t_min / (nfev - 2)) / (6 * rc_min),
-                             t_solve_from_python=t_py))
+                             ratio_per_trial=(6 * t_min / (nfev - 2)) / (6 * rc_min)))
             C.print_flush(f"  njit {name:17s} rtol={rtol:.0e} steps={steps} nfev={nfev} "
                           f"step={C.fmt_time(step_min)} rhs={C.fmt_time(rc_min)} "
                           f"(indep {C.fmt_time(ri_min)}) ratio={step_min / (6 * rc_min):.2f}")
     return rows
 
 
+# ----------------------------------------------------------------------------- part 1b
+
+#: rtols of the breakdown of one solve_ivp call.
+BREAKDOWN_RTOLS = (1e-6, 1e-12)
+#: solve_ivp's default event sampling.
+API_N_SUB = 8
+
+
+def part_breakdown(solve_ivp_fast):
+    """Where the time of one ``solve_ivp`` call goes: the same solve through the layers."""
+    from granflow_fast.integrate import _dopri, ivp
+
+    rows = []
+    for problem in PROBLEMS:
+        if problem == "constant-friction":
+            fun, events, y0, args, t_bound = (P.cf_rhs, (P.cf_event,), np.array(P.CF_Y0),
+                                              (P.CF_R,), P.CF_S_MAX)
+            direction, terminal = np.array([1.0]), np.array([1], dtype=np.int64)
+        else:
+            fun, events, y0, args, t_bound = (P.arenstorf_rhs, (), np.array(P.AR_Y0),
+                                              (P.AR_MU,), P.AR_T)
+            direction, terminal = np.zeros(0), np.zeros(0, dtype=np.int64)
+        # the solver solve_ivp itself builds and caches (private helper; saves compiling
+        # a second copy)
+        S = ivp._solver_for(fun, events)
+        n = y0.shape[0]
+        ws = _dopri._allocate_workspace(n, len(events), ivp.EVENT_CAPACITY)
+        loop = make_solve_loop(S.integrate)
+        ev = events[0] if events else None
+        for rtol in BREAKDOWN_RTOLS:
+            atol = np.full(n, ATOL_FACTOR * rtol)
+            calls = {
+                "solve_ivp": lambda: solve_ivp_fast(fun, (0.0, t_bound), y0, args=args,
+                                                    events=ev, rtol=rtol, atol=atol[0]),
+                "solve_ivp, span 1e-9 (fixed cost)": lambda: solve_ivp_fast(
+                    fun, (0.0, 1e-9), y0, args=args, events=ev, rtol=rtol, atol=atol[0]),
+                "S.integrate_dense from Python": lambda: S.integrate_dense(
+                    0.0, t_bound, y0, args, rtol, atol, 0.0, np.inf, 100_000, direction,
+                    terminal, API_N_SUB, ws),
+                "S.integrate from Python": lambda: S.integrate(
+                    0.0, t_bound, y0, args, rtol, atol, 0.0, np.inf, 100_000, direction,
+                    terminal, API_N_SUB, ws),
+                "S.integrate in an njit loop": lambda: loop(
+                    1, t_bound, y0, args, rtol, atol, direction, terminal, API_N_SUB, ws),
+            }
+            timings = C.timeit_group(list(calls.values()))
+            row = dict(problem=problem, rtol=rtol)
+            for name, (t_min, t_med, _, _) in zip(calls, timings):
+                row[name] = t_min
+                row[name + " (median)"] = t_med
+            rows.append(row)
+            C.print_flush(f"  breakdown {problem} {rtol:.0e}: " + ", ".join(
+                f"{k} {C.fmt_time(row[k])}" for k in calls))
+    return rows
+
+
 # ----------------------------------------------------------------------------- report
 
-def report(api_rows, njit_rows, info, api_note):
+BREAKDOWN_COLUMNS = ("solve_ivp", "solve_ivp, span 1e-9 (fixed cost)",
+                     "S.integrate_dense from Python", "S.integrate from Python",
+                     "S.integrate in an njit loop")
+
+
+def report(api_rows, njit_rows, info, api_note, breakdown=()):
     out = ["## Integrator (`bench/bench_integrator.py`)", "", C.machine_md(info), ""]
     if api_rows:
         out += [
             "### Python API: `granflow_fast.integrate.solve_ivp` vs `scipy.integrate.solve_ivp`",
             "",
             "granflow = `solve_ivp` with its defaults (events sampled at n_sub + 1 = 9 points "
-            "per step); granflow-nsub1 = the same with n_sub = 1 (scipy's sign test at the step "
-            "ends only). granflow gets `@njit` fun/events; scipy gets their `.py_func` (the same source as "
-            "plain Python/numpy). atol = 1e-3·rtol. Times per solve: min and median over "
+            "per step; scipy tests the sign at the step ends only). granflow gets `@njit` fun/events; scipy gets their `.py_func` (the same source as "
+            "plain Python/numpy). atol = 1e-3·rtol. Times per solve, the three methods of one rtol timed with interleaved repeats: min and median over "
             f"{C.REPEATS} repeats (3 when one solve takes > {C.SLOW_CALL_SECONDS} s) of ≥ "
             f"{C.MIN_REPEAT_SECONDS} s each after a warm-up. Speed-ups are scipy RK45's t_min "
             "over this t_min, at the same rtol and at equal error (RK45's log t vs log err "
@@ -306,7 +361,7 @@ def report(api_rows, njit_rows, info, api_note):
                 "(Python API)", ""]
         tab = []
         for problem in PROBLEMS:
-            for gm in ("granflow", EXTRA_A):
+            for gm in ("granflow",):
                 g = [r for r in api_rows if r["problem"] == problem and r["method"] == gm]
                 if not g:
                     continue
@@ -335,13 +390,36 @@ def report(api_rows, njit_rows, info, api_note):
                 f"{len(same) - len(diff)}/{len(same)} cases"
                 + ("." if not diff else "; differs in: " + ", ".join(
                     f"{p} rtol {r:.0e} ({a} vs {b})" for p, r, a, b in diff) + "."), ""]
+        if breakdown:
+            out += ["#### Where the time of one `solve_ivp` call goes", "",
+                    "The same solve through the layers, timed together (interleaved "
+                    "repeats, t_min; median in brackets): the full `solve_ivp`; "
+                    "`solve_ivp` over a span of 1e-9 (one step: the fixed cost of a call); "
+                    "the compiled `integrate_dense` (what `solve_ivp` calls: stores every "
+                    "step) and `integrate` (final state only) called from Python with a "
+                    f"preallocated workspace; `integrate` in an njit loop. n_sub = {API_N_SUB} "
+                    "(`solve_ivp`'s default) throughout.", ""]
+            tab = []
+            for r in breakdown:
+                rk = next(x["t_min"] for x in api_rows if x["problem"] == r["problem"]
+                          and x["rtol"] == r["rtol"] and x["method"] == "scipy-RK45")
+                tab.append([r["problem"], f"{r['rtol']:.0e}"]
+                           + [f"{C.fmt_time(r[k])} ({C.fmt_time(r[k + ' (median)'])})"
+                              for k in BREAKDOWN_COLUMNS]
+                           + [C.fmt_ratio(rk / r["solve_ivp"]),
+                              C.fmt_ratio(rk / r["S.integrate in an njit loop"])])
+            out += [C.md_table(["problem", "rtol", *BREAKDOWN_COLUMNS,
+                                "scipy RK45 / solve_ivp", "scipy RK45 / njit loop"], tab), "",
+                    "(scipy RK45's t_min is from the work-precision table above, measured "
+                    "a little earlier in the same run.)", ""]
     else:
         out += [f"### Python API: not measured ({api_note})", ""]
 
     if njit_rows:
         out += ["### From njit code: cost of one step vs 6 RHS evaluations", "",
                 "`S = make_solver(rhs_inplace, events=..., inplace=True)`; `S.integrate` "
-                f"called in an njit loop of many solves (n_sub = {N_SUB}); time per accepted "
+                f"called in an njit loop of many solves (n_sub = {N_SUB}), timed with its RHS loops with "
+                "interleaved repeats; time per accepted "
                 "step = loop time / accepted steps (includes rejected trials, the initial-step "
                 "heuristic, event handling and per-solve set-up). RHS cost from an njit loop "
                 "whose input depends on the previous output (\"chained\"); \"independent\" "
@@ -355,13 +433,13 @@ def report(api_rows, njit_rows, info, api_note):
                         f"{C.fmt_time(r['rhs_chain_min'])} ({C.fmt_time(r['rhs_chain_median'])})",
                         C.fmt_time(r["rhs_indep_min"]),
                         f"{r['ratio']:.2f}", f"{r['ratio_per_trial']:.2f}",
-                        f"{r['ratio_indep']:.2f}", C.fmt_time(r["t_solve_from_python"]),
+                        f"{r['ratio_indep']:.2f}",
                         "PASS" if r["ratio"] <= TARGET_STEP_RATIO else "FAIL"])
         out += [C.md_table(["problem", "rtol", "steps", "nfev", "t per solve",
                             "t per step min (median)", "RHS chained min (median)",
                             "RHS independent min", "step/(6 RHS chained)",
                             "trial step/(6 RHS chained)", "step/(6 RHS indep.)",
-                            "t per solve, S.integrate called from Python", "≤ 2"], tab), "",
+                            "≤ 2"], tab), "",
                 "\"trial step\" divides by all trial steps, (nfev − 2)/6, rejected ones "
                 "included (the 2 are the initial evaluation and the initial-step heuristic). "
                 "The target column judges step/(6 RHS chained).", ""]
@@ -375,11 +453,10 @@ def plot(api_rows):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    styles = {"granflow": "o-", "scipy-RK45": "s--", "scipy-DOP853": "^:",
-              EXTRA_A: "x-"}
+    styles = {"granflow": "o-", "scipy-RK45": "s--", "scipy-DOP853": "^:"}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, problem in zip(axes, PROBLEMS):
-        for method in METHODS + ((EXTRA_A,) if problem == PROBLEMS[0] else ()):
+        for method in METHODS:
             pts = [(r["t_min"], r["err"]) for r in api_rows
                    if r["problem"] == problem and r["method"] == method]
             ax.loglog([t for t, _ in pts], [max(e, 1e-17) for _, e in pts], styles[method],
@@ -402,11 +479,12 @@ def main():
     solve_ivp_fast = getattr(integrate, "solve_ivp", None)
     api_note = "" if solve_ivp_fast else "granflow_fast.integrate.solve_ivp is not importable"
     api_rows = part_api(solve_ivp_fast) if solve_ivp_fast else []
+    breakdown = part_breakdown(solve_ivp_fast) if solve_ivp_fast else []
     njit_rows = part_njit()
-    md = report(api_rows, njit_rows, info, api_note)
+    md = report(api_rows, njit_rows, info, api_note, breakdown)
     (C.RESULTS / "integrator.md").write_text(md)
     (C.RESULTS / "integrator.json").write_text(json.dumps(
-        dict(machine=info, api=api_rows, njit=njit_rows), indent=1))
+        dict(machine=info, api=api_rows, breakdown=breakdown, njit=njit_rows), indent=1))
     if api_rows:
         plot(api_rows)
     C.print_flush(md)

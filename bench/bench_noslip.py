@@ -108,6 +108,7 @@ def main():
                       f"(H* = {mp.nstr(ref['H_star'], 17)})")
         tan_t = math.tan(math.radians(theta))
         for rtol in RTOLS:
+            calls, outs = [], []
             for method in METHODS:
                 if method == "kernel":
                     def fn(tan_t=tan_t, rtol=rtol):
@@ -134,8 +135,11 @@ def main():
                     out = fn()
                     vals = {k: out[k] for k in SCALARS}
                     nfev, status = int(out.nfev), out.status
-                err, which = max_rel_err(vals, ref)
-                t_min, t_med, n_in, n_rep = C.timeit(fn, min_repeat=MIN_REPEAT)
+                calls.append(fn)
+                outs.append((nfev, status, *max_rel_err(vals, ref)))
+            timings = C.timeit_group(calls, min_repeat=MIN_REPEAT)
+            for method, (nfev, status, err, which), (t_min, t_med, n_in, n_rep) in zip(
+                    METHODS, outs, timings):
                 rows.append(dict(theta=theta, rtol=rtol, method=method, nfev=nfev,
                                  status=status, err=err, worst=which, t_min=t_min,
                                  t_median=t_med, n_inner=n_in, repeats=n_rep))
@@ -160,9 +164,8 @@ def main():
             "reference.bagnold_line": lambda: reference.bagnold_line(
                 th_rad, ref_law, rtol=PROFILE_RTOL, H=H),
         }
-        res = {}
-        for name, fn in parts.items():
-            res[name] = C.timeit(fn, min_repeat=MIN_REPEAT)[:2]
+        res = {name: t[:2] for name, t in zip(
+            parts, C.timeit_group(list(parts.values()), min_repeat=MIN_REPEAT))}
         nfev_trace = int(ch.builtin_trace_line(tan_t, 0.5, H, 0.0, p, PROFILE_RTOL, 0.5)[6])
         prof.append(dict(theta=theta, nfev_trace=nfev_trace,
                          **{k: v[0] for k, v in res.items()},
@@ -188,7 +191,8 @@ def report(rows, prof, info, t_first):
     out = ["## No-slip solution for one θ (`bench/bench_noslip.py`)", "",
            C.machine_md(info), "",
            "Error = max relative error of H*, h_bagnold, v_max, q against `tests/highprec.py` "
-           "(30 digits). Times per solve, min and median over "
+           "(30 digits). Times per solve (the methods of one row group timed with interleaved "
+           "repeats), min and median over "
            f"{C.REPEATS} repeats of ≥ {MIN_REPEAT} s each after a warm-up. "
            "`kernel` = `builtin_solve_noslip` (compiled, no SI conversion); `api` = "
            "`solve_channel(θ, wall='no-slip')`; `reference` = `reference.solve_noslip` "
