@@ -17,7 +17,19 @@ M_LINEAR = np.array([[-0.5, 2.0], [-3.0, -0.5]])   # decaying spiral
 
 
 def linear_exact(t, y0):
-    return np.array([expm(M_LINEAR * s) @ y0 for s in np.atleast_1d(t)]).T
+    # expm(M t) y0 by eigen-decomposition, vectorised over t; checked against
+    # scipy.linalg.expm in test_linear_exact_solution.
+    lam, V = np.linalg.eig(M_LINEAR)
+    c = np.linalg.solve(V, y0)
+    t = np.atleast_1d(t)
+    return (V @ (c[:, None] * np.exp(np.outer(lam, t)))).real
+
+
+def test_linear_exact_solution():
+    y0 = np.array([1.0, 1.0])
+    for t in (-1.0, 0.0, 0.7, 3.0):
+        np.testing.assert_allclose(linear_exact(t, y0)[:, 0],
+                                   expm(M_LINEAR * t) @ y0, rtol=0, atol=1e-13)
 
 
 # name: (fun, y0, args, exact(t), t_end)
