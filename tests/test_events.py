@@ -138,8 +138,8 @@ def test_terminal_event_stops_before_later_roots_in_the_same_step(attrs,
 
 
 def test_event_zero_at_t0_is_not_reported():
-    res = osc(P.osc_velocity, t_end=4.0)
-    np.testing.assert_allclose(res.t_events[0], [np.pi], atol=1e-7)
+    res = osc(OSC_EVENTS, t_end=4.0)
+    np.testing.assert_allclose(res.t_events[1], [np.pi], atol=1e-7)
     # scipy 1.17 does report it (its sign test g0 <= 0 <= g1 admits g0 == 0):
     # a deliberate difference, so that a solve restarted at an event does
     # not stop at once.
