@@ -104,7 +104,7 @@ def test_B_star_line_reaches_surface_with_zero_dX_ds():
         # dX/ds = F -> 0 at the surface: F/(H η) tends to tanθ (finite), so F = O(η)
         for eta_small in (1e-6, 1e-9):
             v = 1 / math.sqrt(H)
-            fe = ch.BUILTIN.f_over_eta(eta_small, t, B * v, v, 0.0, law.params)
+            fe = ch.builtin_f_over_eta(eta_small, t, B * v, v, 0.0, law.params)
             assert fe == pytest.approx(t, rel=1e-2)
 
 

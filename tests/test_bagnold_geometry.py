@@ -54,7 +54,7 @@ def test_surface_slope_from_the_first_integral(theta):
     H, _ = ch.builtin_H_star(t, p)
     Y = 1e-20  # μ(Y) = μ2 - Δμ sqrt(Y) + ...: 1e-10 from the limit
     v = 1 / math.sqrt(H)
-    c = ch.BUILTIN.f_over_eta(Y / H, t, 0.5 * v, v, 0.0, p) / builtin_mu(Y, p)
+    c = ch.builtin_f_over_eta(Y / H, t, 0.5 * v, v, 0.0, p) / builtin_mu(Y, p)
     assert -math.sqrt(1 - c * c) / c == pytest.approx(-math.sqrt((0.64 / t) ** 2 - 1), rel=1e-5)
 
 

@@ -447,7 +447,8 @@ def bagnold_line(theta_deg, *, law=None, rtol=1e-9, per_step=8):
     eta2 = us2**2
     v = 1.0 / math.sqrt(H)
     I_ref = law.I_ref
-    cos2 = np.array([K.f_over_eta(e, t, 0.5 * v, v, 0.0, p) / K.mu_I(I_ref * v / math.sqrt(e), p)
+    f_over_eta = ch.builtin_f_over_eta if builtin else K.f_over_eta
+    cos2 = np.array([f_over_eta(e, t, 0.5 * v, v, 0.0, p) / K.mu_I(I_ref * v / math.sqrt(e), p)
                      if e > 0 else t / float(K.mu_surface(p)) for e in eta2])
     x = np.concatenate([ys1[:, 0], ys2[1:, 0]])
     y = np.concatenate([1.0 - ys1[:, 1], eta2[1:]])

@@ -434,3 +434,12 @@ def builtin_phase_curve(tan_theta, p, psi, B_star_out, B_max_out):
 def builtin_trace_line_dense_bv(tan_theta, beta, v, c0, p, rtol, eta_switch):
     """:func:`trace_line_dense` in the (β, v) variables, for the built-in laws."""
     return _trace_line_dense(tan_theta, beta, v, c0, p, rtol, eta_switch, _workspaces())
+
+
+_f_over_eta = BUILTIN.f_over_eta
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_f_over_eta(eta, tan_theta, beta, v, c0, p):
+    """``F/(Hη)`` of Eq. 26 (cancellation-free form) for the built-in laws."""
+    return _f_over_eta(eta, tan_theta, beta, v, c0, p)
