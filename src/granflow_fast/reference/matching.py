@@ -72,7 +72,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import OptimizeResult, brentq
 
 from . import bagnold
-from .laws import Generic, Jop, Linear, _jop_G
+from .laws import Jop, Linear, _jop_G
 
 __all__ = ["MESSAGES", "Jn", "beta_star", "beta_max", "trace_line", "tangency", "solve_rough"]
 
