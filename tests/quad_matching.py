@@ -1,0 +1,664 @@
+"""Ground truth for the rough-wall matching zone (de Ryck et al., Sect. 4.2.2), without ODE lines.
+
+An independent computation of ``h_max``, ``V_max``, the flux ``q`` and the wall velocity
+at the free surface ``w_wall_surface``, accurate to ~1e-10 relative (measured by
+self-convergence, see :func:`rough`), used as the truth for the 1e-6 tests of the fast
+path and the 1e-5 tests of the scipy reference.  Jop law (Eq. 31) only.  Tests only.
+
+How it is obtained
+------------------
+*Variables.*  A line starts on the axis at ``(X, Y) = (0, H)``; lengths are divided by H
+(``ξ = X/H``, ``η = Y/H``) and the line is labelled by ``v = e^ψ = 1/sqrt(H)`` and
+``β = B v`` (``B`` of Eq. 21), which stay finite when ``H -> ∞`` at the end of the flow.
+For the Jop law ``sqrt(Y) = sqrt(η)/v``, so ``I0`` drops out of the scaled problem, and with
+
+.. math::
+
+    P(a, b; v) = \\int_a^b \\frac{\\tau^4}{(v + \\tau)^2}\\,d\\tau \\qquad
+    \\big(\\text{so } J(Y)/H^{3/2} = -\\Delta\\mu\\, P(0, \\sqrt\\eta; v)\\big)
+
+the first integral of Eqs. 22–24 (Eq. 26, and Eq. 27) reads
+
+.. math::
+
+    f = \\frac{F}{H} = c_0 + \\eta\\tan\\theta - 2\\beta\\Delta\\mu P(0, \\sqrt\\eta; v),
+    \\quad g = \\frac{\\mu Y}{H}
+        = \\eta\\Big(\\mu_s + \\frac{\\Delta\\mu\\, v}{\\sqrt\\eta + v}\\Big),
+    \\quad \\Big(\\frac{d\\eta}{ds}\\Big)^2 = g^2 - f^2 ,
+
+with ``c0 = F(0)/H = -2 Δμ P(0, 1; v) δ`` and ``β = β*(v) - δ``, where
+``β*(v) = (tanθ - μ_H) / (2 Δμ P(0, 1; v))`` makes the line reach the surface (Eq. 28
+corrected) and ``μ_H = μs + Δμ v/(1 + v)``.  ``δ > 0`` is the unknown of the shooting.
+
+*One line, no ODE.*  ``f`` increases with η: ``df/dη = tanθ - βΔμ η^{3/2}/(v+√η)²``
+``>= tanθ - βΔμ/(1+v)² > 0`` for every ``β < β_max`` (the line rises), since
+``μ_H > Δμ v/(2(1+v)²)`` (checked anyway), so the tangency depth ``η_t``
+(``α = π/2``: ``f = 0``) is the unique root of ``f`` in ``(0, 1)``, found by
+:func:`scipy.optimize.brentq` to 4 ulp.  Then
+
+.. math::
+
+    \\xi_t = \\int_{\\eta_t}^1 \\Phi\\,d\\eta, \\qquad
+    \\mathcal A = \\int_{\\eta_t}^1 \\eta\\,\\Phi\\,d\\eta
+             \\;\\Big(= \\int_{\\eta_t}^1 \\xi\\,d\\eta + \\xi_t\\eta_t\\Big), \\qquad
+    \\Phi = \\frac{f}{\\sqrt{(g - f)(g + f)}},
+
+by composite Gauss–Legendre rules (:data:`N_GL` nodes per panel), split at
+``η_m = (1 + η_t)/2``:
+
+* ``[η_t, η_m]``: panels growing geometrically (ratio :data:`PANEL_RATIO`) away from
+  ``η_t``, the first ``η_t/2`` long: when ``η_t -> 0`` (lines tangent just below the
+  surface) ``Φ`` has a boundary layer of width ``η_t`` (the branch point of
+  ``sqrt(g + f)`` lies ``~0.6 η_t`` below ``η_t``), and the graded panels keep every panel
+  a few of its lengths away from it, so the rule converges geometrically.
+* ``[η_m, 1]`` in ``w = sqrt(1 - η)``: the integrand ``2wΦ`` is analytic at ``w = 0``;
+  ``(g - f)/w² -> κ = Δμ (β_max - β)/(1 + v)²`` (``β_max``: Eq. 25 corrected), and when κ
+  is small the panels are graded towards ``w = 0`` on the scale ``sqrt(κ/c)`` of the
+  complex zeros of ``g - f``.
+
+``g - f`` is formed without cancellation: below ``η = 1/4`` as
+``η(μ - tanθ) - c0 + 2βΔμ P(0, √η)``, above as
+``w²(tanθ - μ_H) + η(μ - μ_H) - 2βΔμ P(√η, 1)`` with ``μ - μ_H ∝ 1 - √η`` in closed
+form and ``P(√η, 1)`` by a 20-node rule on the short interval, so it keeps its
+relative precision as ``w -> 0``.  ``P(0, b; v) = v³ G(b/v)`` uses the series of G for
+``b/v <= 1/2``, a 20-node rule for ``1/2 < b/v <= 2`` and the closed form in ``r = v/b``
+above (``b³/3`` at ``v = 0``).  A line along which ``g - f`` reaches 0 before ``f`` does
+turns back and has no tangency: the nodes are checked.
+
+*Wall tangency (shooting).*  For given ``(z, v)``, ``z = ln(h/a)``, the line must touch the
+wall ``x = a``: ``ξ_t(δ, v) = a/h = e^{-z}``.  ``ln ξ_t`` decreases with δ, from
+``ln ξ_s(v)`` (``δ = 0``, the line reaches the surface) or ``+∞`` (at
+``δ = β* - β_max`` when ``β_max < β*``: the line leaves the axis horizontally); the root
+is bracketed from the previous one and found by :func:`scipy.optimize.brentq`
+(``xtol = 1e-17`` absolute: δ enters ``dv/dz`` additively).
+
+*Outer march (Eq. 30 for v).*  ``dv/dz = β - v/2`` from the Bagnold fixed point
+``(z_B, v*)`` (``z_B = ln(h_B/a)``, from :mod:`highprec` at 30 digits), together with
+``W' = e^{3z/2} v`` and ``Q' = e^{7z/2} 𝒜 v``, by the classical 4th-order Runge–Kutta
+method on a *fixed* mesh, in two parts:
+
+A. in ``z`` from ``z_B``.  The start is not smooth (``ξ_t - ξ_s ~ -δ ln(1/δ)``, so
+   ``v* - v ~ (z - z_B)²/ln(1/(z - z_B))``): the first mesh interval is cut
+   quadratically, and the mesh is fine there;
+B. in ``v`` down to ``v = 0`` exactly: ``dz/dv = 1/(β - v/2)`` etc.  The end of the flow
+   ``h_max`` (``ψ -> -∞``) is the end of the interval, not an event; part A hands over
+   once ``v = 0`` is at most :data:`SWITCH_STEPS` pilot steps ahead, where
+   ``β - v/2 < 0`` is bounded away from 0.  (Near μ2 the solution first falls onto the
+   slow curve ``β = v/2`` and creeps along it: v is then a bad variable, z a good one.)
+
+The mesh comes from a pilot march (RK4 with step doubling, :data:`PILOT_TOL` per step on
+``v/v*`` in A and on z in B), then is held fixed: every pilot step is cut into m and 2m
+equal RK4 steps (``m =`` ``n_sub``), and the scalars are Richardson-extrapolated,
+``S = (16 S_2m - S_m)/15``; ``err`` is ``|S - S_2m|``, a bound rather than an estimate
+(the extrapolated values move ~50x less between ``n_sub = 2`` and 4 than ``err`` says).
+
+*Physical scalars* (``C0 = I0 sqrt(g cosθ)/d``; Eq. 29, ``dw/dh = -C0 sqrt(h) v``,
+``w(0, h_max) = 0``): ``w_wall_surface = w(0, h_B) = C0 a^{3/2} W(z_max)``,
+``V_max = w_wall_surface + (2/3) C0 v* h_B^{3/2}`` (Bagnold zone, Eq. 37), and
+``q = (1/a) ∫ A_half C0 sqrt(h) v dh = C0 a^{5/2} ((2/7) 𝒜_B v* e^{7 z_B/2} + Q(z_max))``
+with ``𝒜_B = A_s/H*²`` the Bagnold line's scaled area.
+
+Why it is independent
+---------------------
+No iso-velocity line is integrated as an ODE (neither Eqs. 22–24 nor the Y-parametrised
+first integral): each line is a root of ``f`` and two fixed-rule quadratures, written
+from the formulas above, not from :mod:`granflow_fast`, which is not imported.  The
+Bagnold part comes from :mod:`highprec` (mpmath).  The outer march is RK4 on a fixed
+mesh with Richardson extrapolation, and a change of independent variable to reach
+``v = 0``, not an adaptive embedded pair with event location (the fast path and the
+scipy reference integrate ``dv/dz`` with a terminal event ``v = 0`` and a clamped ``v``).
+The shared parts are the equations themselves (Eqs. 26–27, 29, 30 with the corrections
+of ``docs/paper-notes.md``).  Cross-checks: 40-digit lines (``highprec_lines``) agree to
+1e-15, and the fast path converges to these scalars as its rtol decreases (to ~3e-10
+at rtol = 1e-9).
+
+Cost
+----
+With the defaults (``n_sub = 4``, ``PILOT_TOL = 1e-7``) at θ = 22.6°: a pilot of ~27
+steps, then 27·(4 + 8) RK4 steps, ~1850 shootings of ~6.5 lines, ~0.6–1 ms per line
+(numpy): about 10 s on one core, ~20 s on a loaded machine.  θ = 28°: ~35 % more.
+Near μ2 it grows (32.6°: ~60 s): the slow curve needs ~50 pilot steps.  Results are
+memoised per arguments, and the pilot mesh and each m-run per slope, so that
+``rough(θ, n_sub=2)`` after ``rough(θ)`` only adds the m = 2 run.
+
+Measured accuracy (self-convergence, extrapolated values with ``n_sub = 2`` vs 4, and
+4 vs 8): θ = 22.6°: ~1e-9 and ~5e-11 relative on the four scalars; θ = 28°: ~1e-9 and
+< 1e-10.  One line (ξ_t, η_t) agrees with the 30-digit ``highprec_lines.tangency`` to
+~1e-15.
+"""
+
+from __future__ import annotations
+
+import math
+
+import highprec
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import roots_legendre
+
+__all__ = ["rough", "xi_t", "line_state"]
+
+#: Gauss–Legendre nodes per quadrature panel.
+N_GL = 20
+#: Growth ratio of the graded panels.
+PANEL_RATIO = 4.0
+#: Nodes of the rules for P(a, b; v) (far from the pole at τ = -v: exact to rounding).
+N_P = 20
+#: The outer mesh: pilot (adaptive RK4, step doubling) tolerance, on v/v* in part A and
+#: on z in part B, per step.
+PILOT_TOL = 1e-7
+#: ... its first step in z, largest step growth and step limit.
+PILOT_H0 = 1e-3
+PILOT_GROW = 2.0
+PILOT_MAX_STEPS = 2000
+#: Each pilot step is cut into N_SUB (coarse run) and 2 N_SUB (fine run) RK4 steps.
+N_SUB = 4
+#: Part A (in z) ends at the first pilot node with v <= V_SWITCH v* from which v = 0 is
+#: less than SWITCH_STEPS pilot steps ahead (at the current slope dv/dz).
+V_SWITCH = 0.6
+SWITCH_STEPS = 2.0
+#: Largest ln(h_max/h_B) considered.
+Z_SPAN = 12.0
+#: Below this η_t the lower panels stop grading (a line that reaches the surface has
+#: η_t = 0; its integrand is a + b sqrt(η) there, integrated to ~ETA_FLOOR^1.5).
+ETA_FLOOR = 1e-14
+#: Shooting: half-width of the first bracket, relative to δ - δ_min.
+BRACKET_FRACTION = 1e-3
+#: brentq tolerances: η_t relative, δ absolute.
+ETA_RTOL = 4.0 * np.finfo(float).eps
+DELTA_XTOL = 1e-17
+
+_CACHE: dict = {}
+_CONTEXTS: dict = {}
+
+
+class _StageFailed(ArithmeticError):
+    """A right-hand side of the march is undefined there (no tangency, v <= 0, ...)."""
+
+
+def _gl(n):
+    x, w = roots_legendre(n)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+class _Law:
+    """Jop law (Eq. 31) in the scaled variables, with the slope."""
+
+    def __init__(self, theta_deg, mu_s, mu_2, I0, n_gl=N_GL):
+        self.t = math.tan(math.radians(theta_deg))
+        self.mu_s = float(mu_s)
+        self.dmu = float(mu_2) - float(mu_s)
+        self.I0 = float(I0)
+        self.xp, self.wp = _gl(N_P)
+        self.xp_list, self.wp_list = self.xp.tolist(), self.wp.tolist()
+        self.xq, self.wq = _gl(n_gl)
+
+    # P(0, b; v) = ∫_0^b τ⁴/(v+τ)² dτ = v³ G(b/v), b array >= 0, v >= 0
+    def P0(self, b, v):
+        b = np.asarray(b, dtype=float)
+        out = np.empty_like(b)
+        if v == 0.0:
+            return b**3 / 3.0
+        u = b / v
+        lo = u <= 0.5
+        mid = (u > 0.5) & (u <= 2.0)
+        hi = u > 2.0
+        if lo.any():
+            ul = u[lo]
+            # G(u) = u⁵ Σ (-1)^n (n+1) u^n/(n+5); 0.5^60 < 1e-18
+            s = np.zeros_like(ul)
+            for n in range(60, -1, -1):
+                s = s * (-ul) + (n + 1.0) / (n + 5.0)
+            out[lo] = v**3 * ul**5 * s
+        if mid.any():
+            bm = b[mid]
+            tau = bm[:, None] * self.xp
+            out[mid] = bm * np.sum(self.wp * tau**4 / (v + tau) ** 2, axis=1)
+        if hi.any():
+            bh = b[hi]
+            r = v / bh
+            out[hi] = bh**3 * (1.0 / 3.0 - r + 3.0 * r * r + r**3 / (1.0 + r)
+                               - 4.0 * r**3 * np.log((1.0 + r) / r))
+        return out
+
+    def P0_scalar(self, b, v):
+        """:meth:`P0` for one float b (the η_t root finding calls it many times)."""
+        if v == 0.0:
+            return b**3 / 3.0
+        u = b / v
+        if u <= 0.5:
+            acc = 0.0
+            for n in range(60, -1, -1):
+                acc = acc * (-u) + (n + 1.0) / (n + 5.0)
+            return v**3 * u**5 * acc
+        if u <= 2.0:
+            return b * sum(wj * (b * xj) ** 4 / (v + b * xj) ** 2
+                           for xj, wj in zip(self.xp_list, self.wp_list))
+        r = v / b
+        return b**3 * (1.0 / 3.0 - r + 3.0 * r * r + r**3 / (1.0 + r)
+                       - 4.0 * r**3 * math.log((1.0 + r) / r))
+
+    def P1(self, s, length, v):
+        """``P(s, 1; v)`` for ``s >= 1/2``, given ``length = 1 - s`` (accurately)."""
+        tau = s[:, None] + length[:, None] * self.xp
+        return length * np.sum(self.wp * tau**4 / (v + tau) ** 2, axis=1)
+
+    def mu_H(self, v):
+        return self.mu_s + self.dmu * v / (1.0 + v)
+
+    def beta_star(self, v):
+        """Eq. 28 (corrected) as β* = B* v."""
+        return (self.t - self.mu_H(v)) / (2.0 * self.dmu * self.P0_scalar(1.0, v))
+
+    def beta_max(self, v):
+        """Eq. 25 (corrected) as β_max = B_max v."""
+        return (self.t - self.mu_H(v)) * (1.0 + v) ** 2 / self.dmu + 0.5 * v
+
+
+class _Line:
+    """The line (δ, v): ``f``, ``g``, ``g - f`` at depths η (arrays)."""
+
+    def __init__(self, law, delta, v):
+        self.law = law
+        self.v = v
+        self.delta = delta
+        P01 = law.P0_scalar(1.0, v)
+        self.beta = law.beta_star(v) - delta
+        self.c0 = -2.0 * law.dmu * P01 * delta
+        self.mu_H = law.mu_H(v)
+
+    def f(self, eta):
+        L = self.law
+        return self.c0 + eta * L.t - 2.0 * self.beta * L.dmu * L.P0(np.sqrt(eta), self.v)
+
+    def f_scalar(self, eta):
+        L = self.law
+        return (self.c0 + eta * L.t
+                - 2.0 * self.beta * L.dmu * L.P0_scalar(math.sqrt(eta), self.v))
+
+    def parts_eta(self, eta):
+        """``(f, g, g - f)`` at η (array, any range; ``g - f`` by the lower or upper form)."""
+        L, v, b = self.law, self.v, self.beta
+        sq = np.sqrt(eta)
+        mu = L.mu_s + L.dmu * v / (sq + v)
+        P0 = L.P0(sq, v)
+        f = self.c0 + eta * L.t - 2.0 * b * L.dmu * P0
+        g = mu * eta
+        D = eta * (mu - L.t) - self.c0 + 2.0 * b * L.dmu * P0
+        up = eta >= 0.25
+        if up.any():
+            w2 = 1.0 - eta[up]
+            D[up] = w2 * self._Dw2(eta[up], sq[up], w2)
+        return f, g, D
+
+    def _Dw2(self, eta, sq, w2):
+        """``(g - f)/w²``, ``w² = 1 - η``, cancellation-free (η >= 1/4)."""
+        L, v, b = self.law, self.v, self.beta
+        length = w2 / (1.0 + sq)  # 1 - sqrt(η)
+        P1 = L.P1(sq, length, v)
+        return ((L.t - self.mu_H)
+                + eta * L.dmu * v / ((1.0 + sq) * (sq + v) * (1.0 + v))
+                - 2.0 * b * L.dmu * P1 / w2)
+
+    def parts_w(self, w):
+        """``(f, g, (g - f)/w²)`` at η = 1 - w² (array, w <= sqrt(3)/2)."""
+        L, v, b = self.law, self.v, self.beta
+        w2 = w * w
+        eta = 1.0 - w2
+        sq = np.sqrt(eta)
+        mu = L.mu_s + L.dmu * v / (sq + v)
+        f = self.c0 + eta * L.t - 2.0 * b * L.dmu * L.P0(sq, v)
+        return f, mu * eta, self._Dw2(eta, sq, w2)
+
+    def kappa(self):
+        """``lim (g - f)/w²`` at the start: ``Δμ (β_max - β)/(1 + v)²``."""
+        L, v = self.law, self.v
+        return L.dmu * (L.beta_max(v) - self.beta) / (1.0 + v) ** 2
+
+
+def _graded(length, first, ratio):
+    """Breakpoints 0 < first < first·ratio < ... < length (the last panel absorbs the rest)."""
+    pts = [0.0]
+    x = min(first, length)
+    while x < length:
+        pts.append(x)
+        x *= ratio
+    if length - pts[-1] < 0.5 * (pts[-1] - pts[-2] if len(pts) > 1 else length):
+        if len(pts) > 1:
+            pts.pop()
+    pts.append(length)
+    return np.array(pts)
+
+
+def _nodes(pts, x, w):
+    a, b = pts[:-1, None], pts[1:, None]
+    return (a + (b - a) * x).ravel(), ((b - a) * w).ravel()
+
+
+def line_state(law, delta, v, ratio=PANEL_RATIO):
+    """Tangency of the line (δ, v): ``(ξ_t, η_t, 𝒜)``; ``ξ_t = inf`` if it has none.
+
+    ``𝒜 = ∫_{η_t}^1 η Φ dη`` is the area between the surface, the axis, the line and the
+    wall above its tangency point, divided by h².
+    """
+    ln = _Line(law, delta, v)
+    if not ln.beta < law.beta_max(v):
+        return math.inf, math.nan, math.nan
+    if not ln.beta * law.dmu < law.t * (1.0 + v) ** 2:  # f monotone (module docstring)
+        raise ArithmeticError("beta too large: f(eta) may not be monotone")
+    if delta == 0.0:
+        eta_t = 0.0
+    else:
+        eta_t = brentq(ln.f_scalar, 0.0, 1.0, xtol=1e-300, rtol=ETA_RTOL, maxiter=200)
+    eta_m = 0.5 * (1.0 + eta_t)
+    # lower piece in η
+    pts = eta_t + _graded(eta_m - eta_t, 0.5 * max(eta_t, ETA_FLOOR), ratio)
+    eta, wts = _nodes(pts, law.xq, law.wq)
+    f, g, D = ln.parts_eta(eta)
+    if np.any(D <= 0.0):
+        return math.inf, math.nan, math.nan
+    phi = f / np.sqrt(D * (g + f))
+    xi = np.dot(wts, phi)
+    area = np.dot(wts, eta * phi)
+    # upper piece in w = sqrt(1 - η)
+    w_m = math.sqrt(0.5 * (1.0 - eta_t))
+    kappa = ln.kappa()
+    _, _, Dw_m = ln.parts_w(np.array([w_m]))
+    c = abs(Dw_m[0] - kappa) / (w_m * w_m)
+    scale = math.sqrt(kappa / c) if c > 0.0 else math.inf
+    pts = _graded(w_m, 0.5 * scale, ratio) if scale < 2.0 * w_m else np.array([0.0, w_m])
+    w, wts = _nodes(pts, law.xq, law.wq)
+    f, g, Dw = ln.parts_w(w)
+    if np.any(Dw <= 0.0):
+        return math.inf, math.nan, math.nan
+    phi2 = 2.0 * f / np.sqrt(Dw * (g + f))  # 2wΦ
+    xi += np.dot(wts, phi2)
+    area += np.dot(wts, (1.0 - w * w) * phi2)
+    return xi, eta_t, area
+
+
+def xi_t(theta_deg, delta, v, mu_s=0.38, mu_2=0.64, I0=0.28):
+    """Tangency point ``(ξ_t, η_t, 𝒜)`` of one line, for tests (see :func:`line_state`)."""
+    return line_state(_Law(theta_deg, mu_s, mu_2, I0), delta, v)
+
+
+class _Shooter:
+    """δ(v, z) with ``ξ_t(δ, v) = e^{-z}``, bracketed from the previous root."""
+
+    def __init__(self, law, v_star, z_B, area_B):
+        self.law = law
+        self.v_star = v_star
+        self.z_B = z_B
+        self.area_B = area_B
+        self.guess = 0.0
+        self.n_lines = 0
+        self.n_shoot = 0
+
+    def __call__(self, v, z):
+        """Returns ``(β, η_t, 𝒜)``."""
+        law = self.law
+        self.n_shoot += 1
+        if z == self.z_B and v == self.v_star:
+            return 0.5 * v, 0.0, self.area_B
+        target = -z
+        cache = {}
+
+        def G(d):
+            out = cache.get(d)
+            if out is None:
+                self.n_lines += 1
+                out = cache[d] = line_state(law, d, v)
+            return math.log(out[0]) - target
+
+        d_min = max(0.0, law.beta_star(v) - law.beta_max(v))
+        # a narrow bracket around the previous root, widened geometrically on the side
+        # that fails (the previous call is a nearby RK4 stage)
+        d0 = max(self.guess, d_min + 1e-12)
+        half = max(BRACKET_FRACTION * (d0 - d_min), 1e-14)
+        lo, hi = max(d0 - half, 0.5 * (d0 + d_min)), d0 + half
+        while G(hi) > 0.0:
+            lo, hi, half = hi, hi + 4.0 * half, 4.0 * half
+        while not G(lo) > 0.0:
+            hi, lo = lo, d_min + 0.25 * (lo - d_min)
+            if lo - d_min < 1e-300:
+                if d_min == 0.0 and G(0.0) >= 0.0:
+                    lo = 0.0
+                    break
+                raise _StageFailed(f"no wall tangency at v={v!r}, z={z!r}")
+        d = brentq(G, lo, hi, xtol=DELTA_XTOL, rtol=4.0 * np.finfo(float).eps, maxiter=200)
+        self.guess = d
+        xi, eta_t, area = cache[d] if d in cache else line_state(law, d, v)
+        return law.beta_star(v) - d, eta_t, area
+
+
+def _rk4_step(fun, x, y, h):
+    k1 = fun(x, y)
+    k2 = fun(x + 0.5 * h, y + 0.5 * h * k1)
+    k3 = fun(x + 0.5 * h, y + 0.5 * h * k2)
+    k4 = fun(x + h, y + h * k3)
+    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _rk4(fun, y, xs):
+    """Classical RK4 on the nodes xs (fixed steps); returns ys, shape (len(xs), n)."""
+    ys = [np.array(y, dtype=float)]
+    for x0, x1 in zip(xs[:-1], xs[1:]):
+        ys.append(_rk4_step(fun, x0, ys[-1], x1 - x0))
+    return np.array(ys)
+
+
+def _adaptive(fun, x0, y0, x_end, h0, tol, stop=None):
+    """RK4 with step doubling (error ``|y_{h/2,h/2} - y_h|/15`` on component 0 <= tol).
+
+    Only the *nodes* are used (as the mesh of the accurate runs); a step whose stages
+    fail (:class:`_StageFailed`) is halved.  Returns the accepted nodes and the last state.
+    """
+    xs = [x0]
+    x, y, h = x0, np.array(y0, dtype=float), h0
+    sign = 1.0 if x_end > x0 else -1.0
+    for _ in range(PILOT_MAX_STEPS):
+        h = sign * min(abs(h), abs(x_end - x))
+        try:
+            y_full = _rk4_step(fun, x, y, h)
+            y_half = _rk4_step(fun, x, y, 0.5 * h)
+            y_two = _rk4_step(fun, x + 0.5 * h, y_half, 0.5 * h)
+            err = abs(y_two[0] - y_full[0]) / 15.0 / tol
+        except _StageFailed:
+            err = math.inf
+        if err <= 1.0:
+            x = x_end if abs(x_end - x - h) <= 1e-14 * abs(h) else x + h
+            y = y_two
+            xs.append(x)
+            if x == x_end or (stop is not None and stop(x, y, h)):
+                return np.array(xs), y
+        h *= min(PILOT_GROW, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else PILOT_GROW
+    raise ArithmeticError("pilot march: too many steps")
+
+
+def _rhs_z(shoot, eta_t=None):
+    """Part A: ``d(v, W, Q)/dz``."""
+
+    def rhs(z, y):
+        v = y[0]
+        if not v > 0.0:
+            raise _StageFailed
+        beta, et, area = shoot(v, z)
+        if eta_t is not None:
+            eta_t[(z, v)] = et
+        return np.array([beta - 0.5 * v, math.exp(1.5 * z) * v, math.exp(3.5 * z) * area * v])
+
+    return rhs
+
+
+def _rhs_v(shoot, eta_t=None):
+    """Part B: ``d(z, W, Q)/dv`` (``dz/dv = 1/(β - v/2)``)."""
+
+    def rhs(v, y):
+        z = y[0]
+        beta, et, area = shoot(v, z)
+        if eta_t is not None:
+            eta_t[(z, v)] = et
+        r = beta - 0.5 * v
+        if not r < 0.0:
+            raise _StageFailed
+        return np.array([1.0, math.exp(1.5 * z) * v, math.exp(3.5 * z) * area * v]) / r
+
+    return rhs
+
+
+def _pilot(shoot, z_B, v_star, tol):
+    """The mesh: adaptive RK4 nodes of part A (in z) and of part B (in v, as fractions of v_1)."""
+    shoot.guess = 0.0
+    rhs = _rhs_z(shoot)
+
+    def near_end(z, y, h):
+        # v = 0 is less than SWITCH_STEPS steps ahead (and the start is behind)
+        return y[0] <= V_SWITCH * v_star and y[0] <= -SWITCH_STEPS * abs(h) * rhs(z, y)[0]
+
+    zs, ya = _adaptive(rhs, z_B, [v_star, 0.0, 0.0], z_B + Z_SPAN, PILOT_H0, tol * v_star,
+                       stop=near_end)
+    if not near_end(zs[-1], ya, zs[-1] - zs[-2]):
+        raise ArithmeticError("pilot march did not approach v = 0")
+    v1 = ya[0]
+    vs, _ = _adaptive(_rhs_v(shoot), v1, [zs[-1], ya[1], ya[2]], 0.0, -PILOT_H0 * v1,
+                      tol)
+    return zs, vs / v1
+
+
+def _subdivide(nodes, m, grade_first=False):
+    """Each interval of ``nodes`` cut into m equal steps (the first quadratically graded)."""
+    out = [nodes[:1]]
+    for k, (a, b) in enumerate(zip(nodes[:-1], nodes[1:])):
+        frac = np.arange(1, m + 1) / m
+        if grade_first and k == 0:
+            frac = frac**2
+        out.append(a + (b - a) * frac)
+    out = np.concatenate(out)
+    out[-1] = nodes[-1]
+    return out
+
+
+def _march(shoot, mesh, m):
+    """Parts A (z) and B (v) on the pilot mesh cut m-fold; returns z, v, W, Q, eta_t."""
+    z_nodes, sig_nodes = mesh
+    eta_t = {}
+    shoot.guess = 0.0
+    zs = _subdivide(z_nodes, m, grade_first=True)
+    ya = _rk4(_rhs_z(shoot, eta_t), [shoot.v_star, 0.0, 0.0], zs)
+    v1 = ya[-1, 0]
+    vs = v1 * _subdivide(sig_nodes, m)
+    vs[-1] = 0.0
+    yb = _rk4(_rhs_v(shoot, eta_t), [zs[-1], ya[-1, 1], ya[-1, 2]], vs)
+    z = np.concatenate([zs, yb[1:, 0]])
+    v = np.concatenate([ya[:, 0], vs[1:]])
+    W = np.concatenate([ya[:, 1], yb[1:, 1]])
+    Q = np.concatenate([ya[:, 2], yb[1:, 2]])
+    # the last node (v = 0) is no RK4 stage: its line separately
+    eta_t[(z[-1], 0.0)] = shoot(0.0, z[-1])[1]
+    et = np.array([eta_t[(zz, vv)] for zz, vv in zip(z, v)])
+    return z, v, W, Q, et
+
+
+class _Context:
+    """Per slope and law: the Bagnold fixed point (highprec), the shooter, the pilot mesh
+    and the marches already done (keyed by the subdivision m)."""
+
+    def __init__(self, theta_deg, diameter, g, mu_s, mu_2, I0, n_gl, pilot_tol):
+        self.law = law = _Law(theta_deg, mu_s, mu_2, I0, n_gl)
+        if not mu_s < law.t < mu_2:
+            raise ValueError("need mu_s < tan(theta) < mu_2")
+        # the scaled Bagnold line does not depend on a, d, g
+        ns = highprec.noslip(theta_deg, 0.05, diameter, g,
+                             highprec.MpJop(str(mu_s), str(mu_2), str(I0)))
+        self.H = float(ns["H_star"])
+        self.xi_s = float(ns["X_s"] / ns["H_star"])
+        self.area_B = float(ns["A_s"] / ns["H_star"] ** 2)
+        self.v_star = 1.0 / math.sqrt(self.H)
+        self.z_B = -math.log(self.xi_s)
+        self.shoot = _Shooter(law, self.v_star, self.z_B, self.area_B)
+        self.mesh = _pilot(self.shoot, self.z_B, self.v_star, pilot_tol)
+        self.runs = {}
+
+    def run(self, m):
+        if m not in self.runs:
+            self.runs[m] = _march(self.shoot, self.mesh, m)
+        return self.runs[m]
+
+
+def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0.64, I0=0.28,
+          n_sub=N_SUB, n_gl=N_GL, pilot_tol=None):
+    """The rough-wall solution (Sect. 4.2.2) by quadrature lines and a fixed-mesh march.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Slope [degrees], ``μs < tan θ < μ2``.
+    half_width, diameter, g : float
+        a [m], d [m], gravity [m/s²].
+    mu_s, mu_2, I0 : float
+        Jop law (Eq. 31).
+    n_sub : int
+        RK4 steps per pilot step in the coarse run (the fine run has twice as many).
+    n_gl : int
+        Gauss–Legendre nodes per quadrature panel.
+    pilot_tol : float, optional
+        Tolerance of the pilot march that makes the mesh; default :data:`PILOT_TOL`.
+
+    Returns
+    -------
+    dict
+        Scalars (Richardson-extrapolated): ``h_max`` [m], ``v_max`` [m/s], ``q`` [m²/s]
+        (per unit width 2a), ``w_wall_surface`` [m/s], and ``h_bagnold`` [m] (from
+        :mod:`highprec`); ``err`` (dict: ``|extrapolated - fine|`` per scalar);
+        ``H_star``, ``v_star``, ``z_B``, ``z_1`` (end of part A), ``n_mesh`` (pilot steps
+        of parts A and B); the fine march at its nodes: ``h`` [m],
+        ``psi = ln v`` (``-inf`` at ``h_max``), ``v``, ``w_axis = w(0, h)`` [m/s],
+        ``eta_t`` (tangency depth / h; 0 at h_B) and ``y_wall = h η_t`` [m] (so the wall
+        slip velocity at depth ``y_wall`` is ``w_axis``, Fig. 10); ``n_lines``,
+        ``n_shootings`` (cumulated over the runs of this slope).  Memoised per arguments.
+    """
+    pilot_tol = PILOT_TOL if pilot_tol is None else float(pilot_tol)
+    base = (float(theta_deg), float(half_width), float(diameter), float(g), float(mu_s),
+            float(mu_2), float(I0), int(n_gl), pilot_tol)
+    key = base + (int(n_sub),)
+    if key in _CACHE:
+        return _CACHE[key]
+    a = float(half_width)
+    ctx = _CONTEXTS.get(base)
+    if ctx is None:
+        ctx = _CONTEXTS[base] = _Context(theta_deg, diameter, g, mu_s, mu_2, I0, n_gl,
+                                         pilot_tol)
+    law, shoot, mesh = ctx.law, ctx.shoot, ctx.mesh
+    v_star, z_B, area_B, xi_s, H = ctx.v_star, ctx.z_B, ctx.area_B, ctx.xi_s, ctx.H
+    runs = [ctx.run(m) for m in (n_sub, 2 * n_sub)]
+
+    C0 = law.I0 * math.sqrt(g * math.cos(math.radians(theta_deg))) / diameter
+    h_B = a / xi_s
+
+    def scalars(run):
+        z, v, W, Q, _ = run
+        z_max, W_max, Q_max = z[-1], W[-1], Q[-1]
+        w_wall = C0 * a**1.5 * W_max
+        return {
+            "h_max": a * math.exp(z_max),
+            "w_wall_surface": w_wall,
+            "v_max": w_wall + 2.0 / 3.0 * C0 * v_star * h_B**1.5,
+            "q": C0 * a**2.5 * (2.0 / 7.0 * area_B * v_star * math.exp(3.5 * z_B) + Q_max),
+        }
+
+    s1, s2 = scalars(runs[0]), scalars(runs[1])
+    out = {k: s2[k] + (s2[k] - s1[k]) / 15.0 for k in s2}
+    err = {k: abs(out[k] - s2[k]) for k in s2}
+    z, v, W, Q, et = runs[1]
+    h = a * np.exp(z)
+    with np.errstate(divide="ignore"):
+        psi = np.log(v)
+    w_axis = C0 * a**1.5 * (W[-1] - W)
+    out.update(
+        h_bagnold=h_B, err=err, H_star=H, v_star=v_star, z_B=z_B, z_1=mesh[0][-1],
+        n_mesh=(len(mesh[0]) - 1, len(mesh[1]) - 1),
+        h=h, psi=psi, v=v, w_axis=w_axis, eta_t=et, y_wall=h * et,
+        n_lines=shoot.n_lines, n_shootings=shoot.n_shoot, theta_deg=theta_deg,
+    )
+    _CACHE[key] = out
+    return out
