@@ -31,10 +31,8 @@ def _tangency_ref(H, B):
 
 
 def _xi_t(delta, v, rtol):
-    tw = ch.BUILTIN.workspaces()
-    out = np.zeros(4)
-    st = mz.BUILTIN.xi_t(delta, v, T22, P, rtol, tw, out)
-    return st, out
+    st, xi, eta, area, nfev = mz.builtin_xi_t(delta, v, T22, P, rtol)
+    return st, (xi, eta, area, nfev)
 
 
 @pytest.mark.parametrize("delta", [1e-2, 1e-4, 1e-6, 1e-8])
@@ -43,7 +41,7 @@ def test_just_below_the_bagnold_zone(delta, rtol):
     # h just above h_B: β -> β*, the tangency point rises to the free surface (η_t ∝ δ)
     H = 65.76456233894375  # ~H*
     v = 1 / math.sqrt(H)
-    bs = ch.BUILTIN.beta_star(v, T22, P)
+    bs = ch.builtin_beta_star(v, T22, P)
     st, out = _xi_t(delta, v, rtol)
     assert st == ch.OK
     X_t, Y_t = _tangency_ref(H, (bs - delta) / v)
@@ -67,7 +65,7 @@ def test_deep_lines_are_finite_in_beta_v(H):
     # quadrature in (B, H), where the terms of Eq. 26 cancel to ~12 digits at H = 1e12.
     v = 1 / math.sqrt(H)
     beta = -0.05
-    bs = ch.BUILTIN.beta_star(v, T22, P)
+    bs = ch.builtin_beta_star(v, T22, P)
     st, out = _xi_t(bs - beta, v, 1e-11)
     assert st == ch.OK
     X_t, Y_t = _tangency_ref(H, beta / v)
@@ -80,7 +78,7 @@ def test_limit_line_at_v_zero():
     beta = -0.05
     res = []
     for v in (0.0, 1e-6, 1e-4):
-        bs = ch.BUILTIN.beta_star(v, T22, P)
+        bs = ch.builtin_beta_star(v, T22, P)
         st, out = _xi_t(bs - beta, v, 1e-11)
         assert st == ch.OK
         res.append(out[0])
@@ -91,7 +89,7 @@ def test_limit_line_at_v_zero():
 def test_c0_is_cancellation_free():
     # c0 = F(0)/H = 2 Jn(I_H) δ equals μ(I_H) - tanθ - 2 β Jn(I_H) for β = β* - δ
     v = 0.1
-    bs = ch.BUILTIN.beta_star(v, T22, P)
+    bs = ch.builtin_beta_star(v, T22, P)
     Jn = builtin_Jn_I(0.28 * v, P)
     for delta in (1e-3, 0.1):
         direct = float(LAW.mu_of_I(0.28 * v)) - T22 - 2 * (bs - delta) * Jn

@@ -567,7 +567,7 @@ def velocity_field(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=N
     for h, v, d in zip(hs, vs, delta):
         if not math.isfinite(d):
             continue
-        beta = float(ch.BUILTIN.beta_star(v, t, p) if builtin else K.beta_star(v, t, p)) - d
+        beta = float(ch.builtin_beta_star(v, t, p) if builtin else K.beta_star(v, t, p)) - d
         c0 = 2.0 * float(K.Jn_I(law.I_ref * v, p)) * d
         xi, eta = _line_points(t, beta, v, c0, law, K, builtin, rtol_in)
         w = np.interp(h, h_ax, w_ax)

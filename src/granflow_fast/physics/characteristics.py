@@ -443,3 +443,12 @@ _f_over_eta = BUILTIN.f_over_eta
 def builtin_f_over_eta(eta, tan_theta, beta, v, c0, p):
     """``F/(Hη)`` of Eq. 26 (cancellation-free form) for the built-in laws."""
     return _f_over_eta(eta, tan_theta, beta, v, c0, p)
+
+
+_beta_star = BUILTIN.beta_star
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_beta_star(v, tan_theta, p):
+    """β* = v B*(1/v²) for the built-in laws."""
+    return _beta_star(v, tan_theta, p)

@@ -310,3 +310,16 @@ _shoot_many = BUILTIN.shoot_many
 @njit(cache=True, error_model="numpy")
 def builtin_shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out):
     _shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out)
+
+
+_xi_t = BUILTIN.xi_t
+_workspaces = ch.BUILTIN.workspaces
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_xi_t(delta, v, tan_theta, p, rtol):
+    """Tangency point of the line with β = β*(v) - δ: ``(status, ξ_t, η_t, area, nfev)``."""
+    tw = _workspaces()
+    out = np.zeros(4)
+    st = _xi_t(delta, v, tan_theta, p, rtol, tw, out)
+    return st, out[0], out[1], out[2], out[3]

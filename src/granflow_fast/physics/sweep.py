@@ -1,0 +1,185 @@
+"""Compiled sweep over (θ, μs, μ2, I0, wall) points: the solve_channel scalars per point.
+
+Each point is independent (its own workspaces, no shared state), so the numbers do not
+depend on the thread count, the chunking or the order in which the threads take the
+points.  Threads take the next point from a shared atomic counter (a rough-wall point
+near tan θ -> μ2 costs many times one in the middle of the range).
+
+The SI conversion repeats, operation for operation, the one in
+:func:`granflow_fast.api.solve_channel` and ``api._solve_rough`` (same formulas, same
+evaluation order, same libm calls), so that a sweep row equals the scalars of
+``solve_channel(..., profiles=False)`` bit for bit; ``tests/test_sweep.py`` checks it.
+
+Status codes (``STATUS``) and the kernel codes behind "failed" (``KERNEL_MESSAGES``) are
+tables in :mod:`granflow_fast.sweep`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange, types
+
+from ..rheology import builtin_mu_surface
+from . import characteristics as ch
+from . import matching as mz
+from ._native import NativeFunction, fetch_add
+
+# Status of a point (the public table is granflow_fast.sweep.STATUS)
+ST_OK = 0
+ST_NO_STEADY_FLOW = 1
+ST_FAILED = 2
+ST_INVALID = 3
+#: kernel code of the no-slip invariant "arc length >= chord" (api.solve_channel)
+INVARIANT_VIOLATED = -30
+
+#: Float columns written by the kernel, in this order.
+FLOAT_COLUMNS = ("tan_theta", "H_star", "psi_star", "B_max_at_H_star", "h_bagnold",
+                 "h_bagnold_over_a", "L_theta", "surface_slope", "v_max", "q", "q_paper",
+                 "h_max", "h_max_over_a", "w_wall_surface", "Lambda_mu_s")
+#: Integer columns written by the kernel, in this order.
+INT_COLUMNS = ("status", "kernel_status", "nfev", "n_outer_steps", "n_shootings")
+NF = len(FLOAT_COLUMNS)
+NI = len(INT_COLUMNS)
+(F_TAN, F_H, F_PSI, F_BM, F_HB, F_HBA, F_L, F_SLOPE, F_VMAX, F_Q, F_QP, F_HMAX, F_HMAXA,
+ F_WW, F_LAM) = range(NF)
+I_STATUS, I_KSTATUS, I_NFEV, I_NOUTER, I_NSHOOT = range(NI)
+
+_arr = types.float64[::1]
+#: builtin_solve_noslip(tan θ, p, rtol) -> (status, H*, B_max, ξ_s, ℓ, area, nfev)
+SOLVE_NOSLIP = NativeFunction(
+    ch.builtin_solve_noslip, (types.float64, _arr, types.float64),
+    types.Tuple((types.int64,) + (types.float64,) * 5 + (types.int64,)))
+#: builtin_solve_rough(tan θ, p, rtol, dense) -> (status, v*, z_B, ξ_s, a_B, z_max, W_max,
+#: Q_max, n_outer, nfev, n_shoot, zs, ys, Qs)
+SOLVE_ROUGH = NativeFunction(
+    mz.builtin_solve_rough, (types.float64, _arr, types.float64, types.boolean),
+    types.Tuple((types.int64,) + (types.float64,) * 7 + (types.int64,) * 3
+                + (types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1])))
+_call_noslip = SOLVE_NOSLIP.call
+_call_rough = SOLVE_ROUGH.call
+
+
+@njit(cache=True, error_model="numpy")
+def lambda_eq14(R):
+    """Eq. 14, as :func:`granflow_fast.api.lambda_eq14` (NaN for R <= 1)."""
+    if not R > 1.0:
+        return math.nan
+    k = math.sqrt((R - 1.0) * (R + 1.0))
+    return (1.0 + R) / (1.0 + math.acos(-1.0 / R) / k)
+
+
+@njit(cache=True, error_model="numpy")
+def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d, g,
+                rtol, fo, io):
+    """One point: writes the row ``fo`` (NF floats) and ``io`` (NI ints).
+
+    ``rtol`` is the tolerance of the point's wall type (the rough-wall outer tolerance, or
+    the no-slip one), as ``solve_channel(rtol=...)``.
+    """
+    nan = math.nan
+    for k in range(NF):
+        fo[k] = nan
+    for k in range(NI):
+        io[k] = 0
+    tan_theta = math.tan(math.radians(theta_deg))
+    fo[F_TAN] = tan_theta
+    if not mu_2 > mu_s:
+        io[I_STATUS] = ST_INVALID
+        return
+    if not mu_s < tan_theta < mu_2:
+        io[I_STATUS] = ST_NO_STEADY_FLOW
+        io[I_KSTATUS] = ch.NO_STEADY_FLOW
+        return
+    p = np.empty(4)
+    p[0] = 0.0  # KIND_JOP
+    p[1] = mu_s
+    p[2] = mu_2
+    p[3] = I0
+    rtol_ns = rtol * 1e-2 if rough else rtol
+    st, H, Bm, xi_s, ell, area, nfev = _call_noslip(addr_noslip, (tan_theta, p, rtol_ns))
+    io[I_NFEV] = nfev
+    if st != ch.OK:
+        io[I_STATUS] = ST_NO_STEADY_FLOW if st == ch.NO_STEADY_FLOW else ST_FAILED
+        io[I_KSTATUS] = st
+        fo[F_H] = H
+        return
+    L_theta = ell / xi_s
+    chord = math.hypot(xi_s, 1.0)
+    if not ell >= chord * (1.0 - 1e3 * rtol_ns):
+        io[I_STATUS] = ST_FAILED
+        io[I_KSTATUS] = INVARIANT_VIOLATED
+        fo[F_H] = H
+        fo[F_BM] = Bm
+        return
+    hb_over_a = 1.0 / xi_s
+    h_b = a * hb_over_a
+    mu0 = builtin_mu_surface(p)
+    if math.isfinite(mu0):
+        slope = -math.sqrt((mu0 / tan_theta) ** 2 - 1.0)
+    else:
+        slope = -math.inf
+    C = I0 / d * math.sqrt(g * math.cos(math.radians(theta_deg)) / H)
+    q_paper = C * L_theta * h_b**2.5 / 7.0
+    fo[F_H] = H
+    fo[F_PSI] = -0.5 * math.log(H)
+    fo[F_BM] = Bm
+    fo[F_HB] = h_b
+    fo[F_HBA] = hb_over_a
+    fo[F_L] = L_theta
+    fo[F_SLOPE] = slope
+    fo[F_QP] = q_paper
+    if not rough:
+        fo[F_VMAX] = 2.0 / 3.0 * C * h_b**1.5
+        fo[F_Q] = q_paper * 2.0 * area / (xi_s * L_theta)
+        io[I_STATUS] = ST_OK
+        return
+    out = _call_rough(addr_rough, (tan_theta, p, rtol, False))
+    st = out[0]
+    v0 = out[1]
+    z_B = out[2]
+    a_B = out[4]
+    z_max = out[5]
+    W_max = out[6]
+    Q_max = out[7]
+    io[I_NOUTER] = out[8]
+    io[I_NFEV] = out[9]
+    io[I_NSHOOT] = out[10]
+    if st != ch.OK:
+        io[I_STATUS] = ST_FAILED
+        io[I_KSTATUS] = st
+        return
+    C0 = I0 / d * math.sqrt(g * math.cos(math.radians(theta_deg)))
+    h_b = a * math.exp(z_B)
+    h_max = a * math.exp(z_max)
+    w_wall = C0 * a**1.5 * W_max
+    fo[F_VMAX] = w_wall + C0 * v0 * 2.0 / 3.0 * h_b**1.5
+    fo[F_Q] = C0 * a**2.5 * (2.0 / 7.0 * a_B * v0 * math.exp(3.5 * z_B) + Q_max)
+    fo[F_HMAX] = h_max
+    fo[F_HMAXA] = h_max / a
+    fo[F_WW] = w_wall
+    R = tan_theta / mu_s if mu_s > 0 else math.inf
+    fo[F_LAM] = lambda_eq14(R)
+    io[I_STATUS] = ST_OK
+
+
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
+def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d, g,
+                 rtol_rough, rtol_noslip, fout, iout, nt):
+    """Solve every point ``k`` of the 1-D input arrays into rows ``fout[k]``, ``iout[k]``.
+
+    ``wall[k]`` is 0 (rough) or 1 (no-slip).  ``nt`` worker lanes (the thread count:
+    ``numba.get_num_threads()`` inside the kernel would embed an address and defeat the
+    cache) share a work counter.
+    """
+    n = theta_deg.shape[0]
+    counter = np.zeros(1, dtype=np.int64)
+    for lane in prange(nt):
+        while True:
+            k = fetch_add(counter, 0, 1)
+            if k >= n:
+                break
+            rough = wall[k] == 0
+            solve_point(addr_noslip, addr_rough, theta_deg[k], mu_s[k], mu_2[k], I0[k], rough,
+                        a, d, g, rtol_rough if rough else rtol_noslip, fout[k], iout[k])
