@@ -15,10 +15,7 @@ from .api import (bagnold_line, characteristic_curve, flow_net, inertial_number_
                   velocity_field)
 from .rheology import CustomLaw, JopLaw, LinearLaw
 
-try:  # the Python front end of the integrator (integrate/ivp.py)
-    from .integrate import solve_ivp
-except ImportError:  # pragma: no cover - during development only
-    pass
+from .integrate import solve_ivp
 
 __all__ = [
     "solve_channel", "solve_deadzone", "phase_diagram", "bagnold_line", "flow_net",
