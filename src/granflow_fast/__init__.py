@@ -14,6 +14,7 @@ from .api import (bagnold_line, characteristic_curve, flow_net, inertial_number_
                   lambda_eq14, phase_diagram, solve_channel, solve_deadzone, thin_layer_profile,
                   velocity_field)
 from .rheology import CustomLaw, JopLaw, LinearLaw
+from .sweep import load_sweep, sweep  # the function shadows the module name
 
 from .integrate import solve_ivp
 

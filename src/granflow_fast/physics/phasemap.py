@@ -52,7 +52,7 @@ _call_H_star = H_STAR.call
 _call_shoot_many = SHOOT_MANY.call
 _B_star = ch.builtin_B_star
 _B_max = ch.builtin_B_max
-_beta_star = ch.BUILTIN.beta_star
+_beta_star = ch.builtin_beta_star
 
 
 @njit(cache=True, error_model="numpy")
