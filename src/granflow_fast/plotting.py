@@ -188,3 +188,186 @@ def plot_field(field, path):
     ax.set_title(f"velocity field, rough wall, θ = {r.theta_deg:g}° (dead zone: w = 0)")
     ax.legend(fontsize=8, loc="lower center")
     _save(fig, path)
+
+
+# ------------------------------------------------- one paper figure per file (figures.py)
+
+
+def plot_characteristics(curves, path):
+    """Fig. 2 on its own: constant-friction characteristics from ``(0, 1)`` (Eqs. 10–13).
+
+    Parameters
+    ----------
+    curves : sequence of (float, ndarray, shape (m, 3))
+        ``(R, points)`` with ``points`` the ``(X, Y, α)`` of :func:`api.characteristic_curve`
+        in units of the line's axis depth h.  ``R < 1`` is drawn dashed (the line bends
+        down: no steady flow), ``R > 1`` solid with a dot at the wall tangency.
+    """
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for R, pts in curves:
+        if R < 1.0:
+            ax.plot(pts[:, 0], pts[:, 1], "k--", label=f"R = {R:g}: bends down, no steady flow")
+        else:
+            ax.plot(pts[:, 0], pts[:, 1], "k-", label=f"R = {R:g}: cycloid, tangent to the wall")
+            ax.plot([pts[-1, 0]], [pts[-1, 1]], "ko", ms=4)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("X = x / h")
+    ax.set_ylabel("Y = y / h (depth)")
+    ax.invert_yaxis()
+    ax.set_title("Fig. 2: characteristics, constant friction, R = tanθ / μ")
+    ax.legend(loc="center left", fontsize=8)
+    _save(fig, path)
+
+
+def plot_deadzone_section(result, curve, path):
+    """Fig. 3 on its own: the constant-friction dead zone in the channel cross-section.
+
+    ``result`` is a :class:`DeadZoneResult` (``R > 1``), ``curve`` the ``(X, Y, α)`` points of
+    its limiting characteristic (:func:`api.characteristic_curve`), in units of h = Λ a.
+    """
+    lam = result.Lambda
+    x = lam * curve[:, 0]
+    y = lam * curve[:, 1]
+    xs = np.concatenate([-x[::-1], x])
+    ys = np.concatenate([y[::-1], y])
+    depth = 1.6 * lam
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.fill_between(xs, ys, depth, color="0.8", label="dead zone (w = 0)")
+    ax.plot(xs, ys, "k-", lw=1.2, label=f"characteristic tangent to the walls, depth Λa, Λ = {lam:.4f}")
+    yt = result.wall_tangency_depth_over_a
+    for side in (-1, 1):
+        ax.plot([side, side], [0, depth], "k-", lw=2.5)
+        ax.plot([side, side], [0, yt], color="tab:red", lw=3)
+    ax.plot([], [], color="tab:red", lw=3,
+            label=f"wall above the dead zone, y < Λa(1 − 1/R) = {yt:.4f} a")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_ylim(depth, -0.05 * depth)
+    ax.set_xlim(-1.1, 1.1)
+    ax.set_xlabel("x / a")
+    ax.set_ylabel("y / a (depth)")
+    ax.set_title(f"Fig. 3: dead zone, constant friction, R = {result.R:g}")
+    ax.legend(loc="lower center", fontsize=8)
+    _save(fig, path)
+
+
+def plot_bagnold_depth(tan_theta, h_over_a, path, *, mu_s, mu_2, mark=None):
+    """Fig. 5: depth of the Bagnold zone ``h_Bagnold / a`` against the slope ``tan θ``.
+
+    ``mark`` is an optional ``(tan θ, h/a, label)`` point drawn as a circle.
+    """
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.plot(tan_theta, h_over_a, "k-", label="no-slip Bagnold zone (Sect. 4.2.1)")
+    top = np.nanmax(h_over_a)
+    for mu, name, ha in ((mu_s, "μs", "left"), (mu_2, "μ2", "right")):
+        ax.axvline(mu, color="0.5", ls=":", lw=1)
+        ax.text(mu, 1.06 * top, f" {name} = {mu:g} ", ha=ha, va="bottom", fontsize=8)
+    if mark is not None:
+        ax.plot([mark[0]], [mark[1]], "ko", mfc="none", label=mark[2])
+    ax.set_xlabel("tan θ")
+    ax.set_ylabel("h_Bagnold / a")
+    ax.set_ylim(0.0, 1.15 * top)
+    ax.set_title("Fig. 5: depth of the Bagnold-flowing zone")
+    ax.legend(loc="lower center", fontsize=8)
+    _save(fig, path)
+
+
+def plot_zones(net, path, theta_deg, *, hmax_line=None):
+    """Fig. 6: flowing and non-flowing zones, with the flow net of the Bagnold zone.
+
+    As :func:`plot_flow_net` (iso-lines, ξ-lines, Bagnold boundary solid, constant-friction
+    dead zone for μ = μs dashed), plus the end of the rough-wall matching zone dotted:
+    ``hmax_line`` is the ``(x, y)`` of the iso-line from ``(0, h_max)`` in units of a.
+    """
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for x, y in net["iso"]:
+        for sgn in (1, -1):
+            ax.plot(sgn * x, y, color="tab:blue", lw=0.7)
+    for x, y in net["xi"]:
+        for sgn in (1, -1):
+            ax.plot(sgn * x, y, color="tab:orange", lw=0.7)
+    xb, yb = net["boundary"]
+    for sgn in (1, -1):
+        ax.plot(sgn * xb, yb, "k-", lw=1.8)
+    ax.plot([], [], color="tab:blue", lw=0.7, label="iso-velocity lines (Bagnold zone)")
+    ax.plot([], [], color="tab:orange", lw=0.7, label="ξ-lines (Eq. 19)")
+    ax.plot([], [], "k-", lw=1.8,
+            label=f"end of the Bagnold zone, h_Bagnold/a = {net['h_bagnold_over_a']:.4f}")
+    depth = net["h_bagnold_over_a"]
+    dz = net["deadzone"]
+    if dz is not None:
+        for sgn in (1, -1):
+            ax.plot(sgn * dz["x"], dz["y"], "k--", lw=1.2)
+        ax.plot([], [], "k--", label=f"dead zone for constant μ = μs, Λ = {dz['Lambda']:.4f}")
+        depth = max(depth, dz["Lambda"])
+    if hmax_line is not None:
+        hx, hy = hmax_line
+        for sgn in (1, -1):
+            ax.plot(sgn * hx, hy, "k:", lw=1.5)
+        ax.plot([], [], "k:", lw=1.5,
+                label=f"end of the matching zone (rough wall), h_max/a = {hy[0]:.4f}")
+        depth = max(depth, float(np.max(hy)))
+    depth *= 1.12
+    for side in (-1, 1):
+        ax.plot([side, side], [0, depth], "k-", lw=2.5)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlim(-1.05, 1.05)
+    ax.set_ylim(depth, -0.02 * depth)
+    ax.set_xlabel("x / a")
+    ax.set_ylabel("y / a (depth)")
+    ax.set_title(f"Fig. 6: flowing and non-flowing zones, θ = {theta_deg:g}°")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
+              frameon=False)
+    _save(fig, path)
+
+
+def plot_sweep(curves, path, *, xlabel, ylabel, title, xlog=True, ylog=False,
+               top_axis=None, note=None, xlim=None, legend_loc="best"):
+    """A quantity against another over a sweep of slopes (Figs. 7–9).
+
+    Parameters
+    ----------
+    curves : sequence of dict
+        ``x``, ``y`` (arrays), ``style`` (matplotlib format string) and ``label``; optional
+        ``lw``, ``color``.
+    top_axis : (float, str), optional
+        ``(factor, label)``: a secondary x axis showing ``factor * x`` (another scaling).
+    note : str, optional
+        Small text in the lower right corner (e.g. that experimental data are not bundled).
+    xlim : (float, float), optional
+    """
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    for c in curves:
+        extra = {"color": c["color"]} if "color" in c else {}
+        ax.plot(c["x"], c["y"], c.get("style", "k-"), lw=c.get("lw", 1.5), label=c["label"],
+                **extra)
+    if xlog:
+        ax.set_xscale("log")
+    if ylog:
+        ax.set_yscale("log")
+    if xlim is not None:
+        ax.set_xlim(*xlim)
+        # the y range of what is visible (curves may run far outside xlim)
+        ys = np.concatenate([np.asarray(c["y"], float)[(np.asarray(c["x"]) >= xlim[0])
+                                                       & (np.asarray(c["x"]) <= xlim[1])]
+                             for c in curves])
+        ys = ys[np.isfinite(ys) & ((ys > 0) if ylog else True)]
+        if ys.size:
+            lo, hi = ys.min(), ys.max()
+            if ylog:
+                ax.set_ylim(lo / 2.0, hi * 2.0)
+            else:
+                pad = 0.05 * (hi - lo)
+                ax.set_ylim(lo - pad, hi + pad)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if top_axis is not None:
+        k, label = top_axis
+        sec = ax.secondary_xaxis("top", functions=(lambda x: x * k, lambda x: x / k))
+        sec.set_xlabel(label, fontsize=8)
+        sec.tick_params(labelsize=8)
+    ax.set_title(title, fontsize=11)
+    ax.legend(fontsize=8, loc=legend_loc)
+    if note:
+        ax.text(0.99, 0.01, note, transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
+                color="0.35")
+    _save(fig, path)
