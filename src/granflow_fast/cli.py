@@ -213,6 +213,28 @@ def _cmd_phase(ns):
     return 0
 
 
+# ------------------------------------------------------------------ figures
+
+
+def _cmd_figures(ns):
+    """Figs. 2-11 of the paper and the velocity field into ns.out, with index.md."""
+    import time
+
+    from . import figures
+
+    t0 = time.perf_counter()
+    try:
+        entries = figures.make_all(ns.out, quick=ns.quick,
+                                   progress=lambda line: print(line, flush=True))
+    except ValueError as exc:
+        return _fail(str(exc))
+    except OSError as exc:  # a figure could not be written after the directory was made
+        return _fail(f"cannot write the figures to {ns.out}: {exc}")
+    print(f"{len(entries)} figures and index.md written to {ns.out} "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 # ------------------------------------------------------------------ parser
 
 
@@ -256,6 +278,11 @@ def build_parser():
     f.add_argument("--json", action="store_true", help="print one JSON object")
     f.add_argument("--plot", metavar="FILE", help="draw Fig. 4 into FILE")
     f.set_defaults(func=_cmd_phase)
+
+    g = sub.add_parser("figures", help="regenerate Figs 2-11 of the paper into a directory")
+    g.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    g.add_argument("--quick", action="store_true", help="coarse sweeps (for tests)")
+    g.set_defaults(func=_cmd_figures)
     return p
 
 
