@@ -1,4 +1,4 @@
-"""Command-line front end: ``granflow deadzone | solve | phase``.
+"""Command-line front end: ``granflow deadzone | solve | phase | sweep``.
 
 Every command prints a readable summary, or one JSON object with ``--json``.
 Invalid input exits with status 2 and a one-line message on stderr; nothing is
@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 
 
@@ -36,6 +37,16 @@ def _positive_float(text):
     if x <= 0.0:
         raise argparse.ArgumentTypeError(f"must be > 0: {text!r}")
     return x
+
+
+def _positive_int(text):
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1: {text!r}")
+    return n
 
 
 def _fail(message):
@@ -181,15 +192,163 @@ def _cmd_solve(ns):
     return 0
 
 
+# ------------------------------------------------------------------ ranges
+
+
+#: Option values that start with a minus sign and a digit are values, not options (argparse
+#: only accepts plain negative numbers, not ranges like -3:2).
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d")
+#: Largest number of values one range option may expand to.
+MAX_RANGE_VALUES = 10_000_000
+
+
+def _range_number(text, whole):
+    try:
+        x = float(text)
+    except ValueError:
+        raise ValueError(f"not a number: {text!r} in {whole!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"must be finite: {text!r} in {whole!r}")
+    return x
+
+
+def _decimals(*texts):
+    """Decimal places of plain decimal numbers (None if one has an exponent)."""
+    places = 0
+    for t in texts:
+        t = t.strip().lower()
+        if "e" in t or "n" in t:
+            return None
+        places = max(places, len(t.split(".")[1]) if "." in t else 0)
+    return places
+
+
+def parse_values(text):
+    """Values of ``A:B:STEP`` (both ends included), a single value, or a comma list of those.
+
+    ``A + k STEP`` for ``k = 0, 1, ...`` up to ``B``; a last point within 1e-9 steps of B is
+    B exactly, and B is appended when STEP does not divide ``B - A`` (robust to the
+    floating-point error of e.g. ``21:32:0.1``, 111 values ending at 32).
+    """
+    import numpy as np
+
+    out = []
+    for item in text.split(","):
+        item = item.strip()
+        parts = item.split(":")
+        if len(parts) == 1:
+            out.append(_range_number(parts[0], text))
+            continue
+        if len(parts) != 3:
+            raise ValueError(f"a range is A:B:STEP, got {item!r}")
+        a, b, step = (_range_number(x, text) for x in parts)
+        if not step > 0.0:
+            raise ValueError(f"STEP must be > 0 in {item!r}")
+        if a > b:
+            raise ValueError(f"A must be <= B in {item!r}")
+        n = (b - a) / step
+        if n > MAX_RANGE_VALUES:
+            raise ValueError(f"{item!r} has more than {MAX_RANGE_VALUES} values")
+        k = int(math.floor(n + 1e-9))
+        vals = a + step * np.arange(k + 1)
+        places = _decimals(parts[0], parts[2])
+        if places is not None:  # 21:32:0.1 gives 21.3, not 21.300000000000001
+            vals = np.round(vals, places)
+        if abs(b - vals[-1]) <= 1e-9 * step:
+            vals[-1] = b
+        else:
+            vals = np.append(vals, b)
+        out.extend(float(v) for v in vals)
+    if len(out) > MAX_RANGE_VALUES:
+        raise ValueError(f"more than {MAX_RANGE_VALUES} values")
+    return out
+
+
+def parse_interval(text):
+    """``A:B`` with finite ``A < B``."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise ValueError(f"a range is A:B, got {text!r}")
+    a, b = (_range_number(x, text) for x in parts)
+    if not a < b:
+        raise ValueError(f"A must be < B in {text!r}")
+    return a, b
+
+
+def parse_res(text):
+    """``N`` or ``NxM`` pixels."""
+    parts = text.lower().split("x")
+    if len(parts) not in (1, 2):
+        raise ValueError(f"--res is N or NxM, got {text!r}")
+    try:
+        ns = [int(x) for x in parts]
+    except ValueError:
+        raise ValueError(f"--res is N or NxM with integers, got {text!r}") from None
+    if not all(1 <= n <= 16384 for n in ns):
+        raise ValueError(f"--res must be between 1 and 16384, got {text!r}")
+    return (ns[0], ns[0]) if len(ns) == 1 else tuple(ns)
+
+
+def _check_writable(path, what):
+    """Fail before any computation if ``path`` cannot be created."""
+    import os
+
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d):
+        raise ValueError(f"cannot write {what} {path}: no directory {d}")
+    if os.path.isdir(path):
+        raise ValueError(f"cannot write {what} {path}: it is a directory")
+
+
+# ------------------------------------------------------------------ sweep
+
+
+def _cmd_sweep(ns):
+    import importlib
+
+    sw = importlib.import_module("granflow_fast.sweep")  # the module (the package's .sweep is the function)
+    try:
+        axes = {name: parse_values(getattr(ns, attr)) if getattr(ns, attr) is not None else dflt
+                for name, attr, dflt in (("theta_deg", "theta", None), ("mu_s", "mu_s", 0.38),
+                                         ("mu_2", "mu_2", 0.64), ("I0", "i0", 0.28))}
+    except ValueError as exc:
+        return _fail(str(exc))
+    wall = list(sw.WALLS) if ns.wall == "both" else [ns.wall]
+    try:
+        r = sw.sweep(axes["theta_deg"], mu_s=axes["mu_s"], mu_2=axes["mu_2"], I0=axes["I0"],
+                     wall=wall, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
+                     rtol=ns.rtol, out=ns.out, resume=ns.resume, threads=ns.threads,
+                     chunk_size=ns.chunk_size, progress=not ns.no_progress and not ns.json)
+    except (ValueError, FileExistsError, RuntimeError) as exc:
+        return _fail(str(exc))
+    except OSError as exc:
+        return _fail(f"cannot write {ns.out}: {exc}")
+    counts = r.status_counts()
+    if ns.json:
+        print(json.dumps({"out": ns.out, "shape": list(r.shape), "n_points": r.n_points,
+                          "n_done": r.n_done, "n_computed": r.n_computed, "status": counts,
+                          "complete": r.complete}))
+    else:
+        print(f"sweep of {r.n_points} points (theta x mu_s x mu_2 x I0 x wall = "
+              f"{' x '.join(str(n) for n in r.shape)}), {r.n_computed} computed now")
+        print("status: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+        print(f"written to {ns.out} (read it with granflow_fast.load_sweep)")
+    return 0
+
+
 # ------------------------------------------------------------------ phase
 
 
 def _cmd_phase(ns):
     from . import api
 
+    map_mode = any(x is not None for x in (ns.theta_range, ns.psi_range, ns.res, ns.out,
+                                           ns.z_range)) or ns.matching
+    if map_mode:
+        return _cmd_phase_map(ns)
     try:
         law = _law_from_ns(ns)
-        d = api.phase_diagram(ns.theta, law=law)
+        d = api.phase_diagram(22.6 if ns.theta is None else ns.theta, law=law)
     except ValueError as exc:
         return _fail(str(exc))
     out = {"theta_deg": d["theta_deg"], "psi_star": d["psi_star"],
@@ -210,6 +369,80 @@ def _cmd_phase(ns):
         print(f"B* = B_max at psi = {_fmt(d['psi_cross'])}; no solution for psi below it")
         if ns.plot:
             print(f"plot written to {ns.plot}")
+    return 0
+
+
+def _cmd_phase_map(ns):
+    """``--theta-range/--psi-range/--res``: the (θ, ψ) map; ``--matching``: the field at θ."""
+    import numpy as np
+
+    from . import phasemap as pm
+
+    try:
+        if ns.matching:
+            if ns.theta_range is not None:
+                raise ValueError("--matching is at one slope: give --theta, not --theta-range")
+            if ns.theta is None:
+                raise ValueError("--matching needs --theta")
+        elif ns.theta is not None:
+            raise ValueError("give --theta (Fig. 4) or --theta-range (the map), not both")
+        elif ns.z_range is not None:
+            raise ValueError("--z-range goes with --matching")
+        tr = parse_interval(ns.theta_range) if ns.theta_range else None
+        pr = parse_interval(ns.psi_range) if ns.psi_range else None
+        zr = parse_interval(ns.z_range) if ns.z_range else None
+        if ns.res:
+            res = parse_res(ns.res)
+        else:
+            res = pm.DEFAULT_FIELD_RES if ns.matching else pm.DEFAULT_RES
+        for path, what in ((ns.out, "the map"), (ns.plot, "the plot")):
+            if path:
+                _check_writable(path, what)
+        law = _law_from_ns(ns)
+        if ns.matching:
+            m = pm.matching_field(ns.theta, zr, pr, res, law=law,
+                                  rtol=ns.rtol if ns.rtol else pm.DEFAULT_SHOOT_RTOL,
+                                  threads=ns.threads)
+        else:
+            m = pm.phase_map(tr, pr, res, law=law, trace=not ns.no_trace,
+                             trace_rtol=ns.rtol if ns.rtol else pm.DEFAULT_TRACE_RTOL,
+                             threads=ns.threads)
+    except ValueError as exc:
+        return _fail(str(exc))
+    try:
+        if ns.out:
+            pm.save_map(m, ns.out)
+        if ns.plot:
+            (pm.plot_matching_field if ns.matching else pm.plot_phase_map)(m, ns.plot)
+    except OSError as exc:
+        return _fail(f"cannot write: {exc}")
+    n_pix = int(m["dpsi_dlnh"].size)
+    summary = {"kind": m["kind"], "pixels": n_pix, "seconds": m["seconds"],
+               "pixels_per_second": n_pix / m["seconds"] if m["seconds"] > 0 else None,
+               "threads": m["threads"], "out": ns.out, "plot": ns.plot}
+    if m["kind"] == "theta_psi":
+        codes, counts = np.unique(m["code"], return_counts=True)
+        summary["pixels_by_code"] = {pm.PIXEL[int(c)]: int(n) for c, n in zip(codes, counts)}
+        summary["theta_range"] = [float(m["theta_deg"][0]), float(m["theta_deg"][-1])]
+        summary["psi_range"] = [float(m["psi"][0]), float(m["psi"][-1])]
+    else:
+        summary["no_tangency_pixels"] = int(np.count_nonzero(~np.isfinite(m["dpsi_dlnh"])))
+        summary["theta_deg"] = m["theta_deg"]
+    if ns.json:
+        print(json.dumps(summary))
+    else:
+        if m["kind"] == "theta_psi":
+            print(f"(theta, psi) phase map (Eq. 30): {m['theta_deg'].size} x {m['psi'].size} "
+                  f"pixels in {m['seconds']:.2f} s ({summary['pixels_per_second']:.0f} px/s, "
+                  f"{m['threads']} threads, trace rtol {m['trace_rtol']:g})")
+            print("pixels: " + ", ".join(f"{k} {v}" for k, v in summary["pixels_by_code"].items()))
+        else:
+            print(f"matching ODE direction field at theta = {m['theta_deg']:g} deg: "
+                  f"{m['z'].size} x {m['psi'].size} shootings in {m['seconds']:.2f} s; "
+                  f"{summary['no_tangency_pixels']} without wall tangency")
+        for path, what in ((ns.out, "map"), (ns.plot, "plot")):
+            if path:
+                print(f"{what} written to {path}")
     return 0
 
 
@@ -270,14 +503,57 @@ def build_parser():
                    help="draw the velocity field (rough) or the flow net (no-slip, Fig. 6) into FILE")
     s.set_defaults(func=_cmd_solve)
 
-    f = sub.add_parser("phase", help="psi phase diagram (Eq. 30, Fig. 4)")
-    f.add_argument("--theta", type=_finite_float, default=22.6, help="slope in degrees (default 22.6)")
+    f = sub.add_parser("phase", help="psi phase diagram (Eq. 30, Fig. 4), (theta, psi) maps, "
+                                     "matching direction field")
+    f.add_argument("--theta", type=_finite_float, default=None,
+                   help="slope in degrees: Fig. 4 (default 22.6), or the slope of --matching")
     f.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
     f.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
     f.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
     f.add_argument("--json", action="store_true", help="print one JSON object")
-    f.add_argument("--plot", metavar="FILE", help="draw Fig. 4 into FILE")
+    f.add_argument("--plot", metavar="FILE", help="draw Fig. 4, the map or the field into FILE")
+    f.add_argument("--theta-range", metavar="A:B", default=None,
+                   help="(theta, psi) map over slopes A..B deg (default (atan mu_s, atan mu_2))")
+    f.add_argument("--psi-range", metavar="C:D", default=None,
+                   help="psi range of the map or field (default around psi*)")
+    f.add_argument("--res", metavar="N|NxM", default=None,
+                   help="pixels (default 256 for the map, 48 for --matching)")
+    f.add_argument("--out", metavar="FILE.npz", default=None, help="write the map as .npz")
+    f.add_argument("--matching", action="store_true",
+                   help="the (ln h/a, psi) direction field of the matching ODE at --theta")
+    f.add_argument("--z-range", metavar="A:B", default=None,
+                   help="ln(h/a) range of --matching (default around the solution)")
+    f.add_argument("--rtol", type=_positive_float, default=None,
+                   help="trace tolerance of the map (1e-6) or shooting tolerance (1e-8)")
+    f.add_argument("--no-trace", action="store_true",
+                   help="map without the per-pixel traces (B*, B_max and psi* only)")
+    f.add_argument("--threads", type=_positive_int, default=None,
+                   help="threads (default NUMBA_NUM_THREADS)")
     f.set_defaults(func=_cmd_phase)
+    f._negative_number_matcher = _NEGATIVE_VALUE  # --psi-range -3:2
+
+    w = sub.add_parser("sweep", help="solve_channel over a grid of slopes, laws and walls")
+    w.add_argument("--theta", required=True, metavar="A:B:STEP",
+                   help="slopes in degrees: A:B:STEP (both ends included), a value, or a comma list")
+    w.add_argument("--mu-s", default=None, metavar="VALUES", help="Jop law mu_s (0.38); ranges too")
+    w.add_argument("--mu-2", default=None, metavar="VALUES", help="Jop law mu_2 (0.64); ranges too")
+    w.add_argument("--i0", default=None, metavar="VALUES", help="Jop law I0 (0.28); ranges too")
+    w.add_argument("--wall", choices=["rough", "no-slip", "both"], default="rough")
+    w.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
+    w.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
+    w.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
+    w.add_argument("--rtol", type=_positive_float, default=None,
+                   help="tolerance (default 1e-7 rough, 1e-10 no-slip)")
+    w.add_argument("--out", required=True, metavar="DIR", help="output directory (chunked, resumable)")
+    w.add_argument("--resume", action="store_true", help="continue the sweep in --out")
+    w.add_argument("--threads", type=_positive_int, default=None,
+                   help="threads (default NUMBA_NUM_THREADS)")
+    w.add_argument("--chunk-size", type=_positive_int, default=None,
+                   help="points per chunk (default: about 2 s of work)")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    w.add_argument("--json", action="store_true", help="print one JSON object")
+    w.set_defaults(func=_cmd_sweep)
+    w._negative_number_matcher = _NEGATIVE_VALUE
 
     g = sub.add_parser("figures", help="regenerate Figs 2-11 of the paper into a directory")
     g.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
