@@ -53,6 +53,10 @@ FIG11_FRACTIONS = (0.05, 0.2, 0.4, 0.6, 0.8)
 FIG11_MU2_FRACTIONS = (0.991, 0.994, 0.997)
 #: Grid of the velocity field, full and quick mode.
 FIELD_GRID, FIELD_GRID_QUICK = (201, 121), (81, 51)
+#: Pixels of the high-resolution (θ, ψ) phase map and of the matching-ODE direction field
+#: (granflow_fast.phasemap), full and quick mode.
+PHASEMAP_RES, PHASEMAP_RES_QUICK = 512, 64
+MATCHING_RES, MATCHING_RES_QUICK = 48, 16
 
 JOP_NOT_BUNDLED = "Jop et al.'s experimental points (Ref. 6) are not bundled"
 
@@ -395,11 +399,52 @@ def _field(ctx):
     ), {"x": f["x"], "y": f["y"], "w": f["w"], "zone": f["zone"]}
 
 
+def _phasemap_module():
+    """:mod:`granflow_fast.phasemap` (high-resolution phase maps), or None if absent."""
+    try:
+        from . import phasemap
+    except ImportError:
+        return None
+    return phasemap
+
+
+def _phasemap(ctx):
+    pm = _phasemap_module()
+    res = PHASEMAP_RES_QUICK if ctx.quick else PHASEMAP_RES
+    m = pm.phase_map(res=res, law=ctx.law)
+    name = "phasemap_theta_psi.png"
+    pm.plot_phase_map(m, ctx.path(name))
+    th = m["theta_deg"]
+    return name, (
+        f"High-resolution ψ phase map (Eq. 30; paper Fig. 4 extended to every slope): "
+        f"dψ/d ln h = B* − 1/2 over θ = {th[0]:.3f}–{th[-1]:.3f}° and ψ = "
+        f"{m['psi'][0]:.3f}–{m['psi'][-1]:.3f} ({th.size}×{m['psi'].size} pixels), the "
+        f"no-solution region B* > B_max hatched, the fixed-point curve ψ*(θ), and where each "
+        f"B* line reaches the surface. {ctx.law_text}."
+    ), m
+
+
+def _matching_map(ctx):
+    pm = _phasemap_module()
+    res = MATCHING_RES_QUICK if ctx.quick else MATCHING_RES
+    f = pm.matching_field(ctx.theta, res=res, law=ctx.law)
+    name = "phasemap_matching.png"
+    pm.plot_matching_field(f, ctx.path(name))
+    return name, (
+        f"Direction field of the rough-wall matching ODE dψ/d ln h = β/v − 1/2 at "
+        f"θ = {ctx.theta:g}° over (ln h/a, ψ) ({f['z'].size}×{f['psi'].size} wall-tangency "
+        f"shootings) with the solution ψ(ln h/a) of solve_channel to h_max (Sect. 4.2.2; no "
+        f"paper figure). {ctx.law_text}."
+    ), f
+
+
 FIGURES = (
     ("fig02", _fig02), ("fig03", _fig03), ("fig04", _fig04), ("fig05", _fig05),
     ("fig06", _fig06), ("fig07", _fig07), ("fig08", _fig08), ("fig09", _fig09),
     ("fig10", _fig10), ("fig11", _fig11), ("field", _field),
 )
+#: Drawn when :mod:`granflow_fast.phasemap` is importable.
+PHASEMAP_FIGURES = (("phasemap", _phasemap), ("matching_field", _matching_map))
 
 
 def _prepare_out_dir(out_dir):
@@ -435,7 +480,9 @@ def make_all(out_dir, quick=False, *, theta_deg=THETA_PAPER, half_width=0.05, di
     Returns
     -------
     dict
-        One entry per figure (keys ``"fig02"`` … ``"fig11"``, ``"field"``), each a dict with
+        One entry per figure (keys ``"fig02"`` … ``"fig11"``, ``"field"``, and
+        ``"phasemap"``, ``"matching_field"`` when :mod:`granflow_fast.phasemap` is
+        available), each a dict with
         ``path``, ``caption`` (the line of index.md), ``seconds`` and ``data``: the arrays
         and numbers that were plotted.
     """
@@ -444,7 +491,8 @@ def make_all(out_dir, quick=False, *, theta_deg=THETA_PAPER, half_width=0.05, di
     theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
     ctx = _Context(out_dir, bool(quick), theta_deg, half_width, diameter, g, law)
     entries = {}
-    for key, fn in FIGURES:
+    todo = FIGURES + (PHASEMAP_FIGURES if _phasemap_module() is not None else ())
+    for key, fn in todo:
         t0 = time.perf_counter()
         name, caption, data = fn(ctx)
         dt = time.perf_counter() - t0
