@@ -387,14 +387,16 @@ def _fig11(ctx):
 def _field(ctx):
     f = ctx.field()
     name = "field_velocity.png"
-    plotting.plot_field(f, ctx.path(name))
+    plotting.plot_field_zones(f, ctx.path(name))
     r = f["result"]
     ny, nx = f["w"].shape
     return name, (
-        f"Velocity field w(x, y) [m/s] of the rough-wall solution at θ = {ctx.theta:g}° "
-        f"({nx}×{ny} grid, interpolated between traced iso-lines): Bagnold zone above the solid "
-        f"line, matching zone (wall slip) down to the dashed line at h_max/a = "
-        f"{r.h_max_over_a:.4f}, dead zone (w = 0) below; no paper figure (Sects. 4.2.1–4.2.2). "
+        f"Velocity field w(x, y)/√(g a) of the rough-wall solution at θ = {ctx.theta:g}° "
+        f"({nx}×{ny} grid, interpolated between traced iso-lines) with its iso-velocity lines "
+        f"and three zones: Bagnold zone above the solid line (h_Bagnold/a = "
+        f"{r.h_bagnold_over_a:.4f}), matching zone (wall slip) down to the dashed line "
+        f"(h_max/a = {r.h_max_over_a:.4f}), dead zone (w = 0, grey); no paper figure "
+        f"(Sects. 4.2.1–4.2.2). "
         f"{ctx.law_text}, {ctx.geom_text}."
     ), {"x": f["x"], "y": f["y"], "w": f["w"], "zone": f["zone"]}
 

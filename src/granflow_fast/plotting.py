@@ -371,3 +371,60 @@ def plot_sweep(curves, path, *, xlabel, ylabel, title, xlog=True, ylog=False,
         ax.text(0.99, 0.01, note, transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
                 color="0.35")
     _save(fig, path)
+
+
+def plot_field_zones(field, path):
+    """The rough-wall velocity field with its three zones and iso-velocity lines.
+
+    ``field`` is the dict of :func:`api.velocity_field`.  Colours: ``w / sqrt(g a)`` in the
+    flowing zones, with the iso-velocity lines (contours of w) drawn across the Bagnold and
+    matching zones; the dead zone (w = 0) grey; the Bagnold boundary solid and the end of the
+    matching zone (the line from ``(0, h_max)``) dashed.
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    x, y, w, zone = field["x"], field["y"], field["w"], field["zone"]
+    r = field["result"]
+    a = r.half_width
+    s = math.sqrt(r.g * a)
+    xx = np.concatenate([-x[::-1], x[1:]]) / a
+    yy = y / a
+    ww = np.concatenate([w[:, ::-1], w[:, 1:]], axis=1) / s
+    zz = np.concatenate([zone[:, ::-1], zone[:, 1:]], axis=1)
+    dead = zz == 2
+    fig, ax = plt.subplots(figsize=(8, 5))
+    levels = MaxNLocator(14).tick_values(0.0, float(np.nanmax(ww)))
+    flowing = np.ma.masked_where(dead, ww)
+    cs = ax.contourf(xx, yy, flowing, levels=levels, cmap="viridis")
+    ax.contour(xx, yy, flowing, levels=levels[1:-1], colors="w", linewidths=0.4, alpha=0.7)
+    ax.contourf(xx, yy, dead.astype(float), levels=[0.5, 1.5], colors=["0.82"])
+    fig.colorbar(cs, ax=ax, label="w / √(g a)")
+    (bx, by), (mx, my) = field["bagnold_line"], field["hmax_line"]
+    for sgn in (1, -1):
+        ax.plot(sgn * bx / a, by / a, "w-", lw=1.6)
+        ax.plot(sgn * mx / a, my / a, "k--", lw=1.4)
+    ax.plot([], [], "-", color="0.3", lw=1.6,
+            label=f"end of the Bagnold zone, h_Bagnold/a = {r.h_bagnold_over_a:.4f}")
+    ax.plot([], [], "k--", lw=1.4,
+            label=f"end of the matching zone (wall slip), h_max/a = {r.h_max_over_a:.4f}")
+    ax.plot([], [], "w-", lw=0.6, label="iso-velocity lines")
+    ax.text(0.0, 0.5 * r.h_bagnold_over_a, "Bagnold zone", ha="center", va="center",
+            fontsize=8, color="k")
+    ax.text(0.0, 0.5 * (r.h_bagnold_over_a + r.h_max_over_a), "matching zone", ha="center",
+            va="center", fontsize=8, color="w")
+    for sgn in (1, -1):
+        ax.text(sgn * 0.82, 0.85 * yy[-1], "dead zone\nw = 0", ha="center", va="center",
+                fontsize=8, color="0.2")
+    for side in (-1, 1):
+        ax.plot([side, side], [0, yy[-1]], "k-", lw=2.5)
+    ax.set_xlim(-1.03, 1.03)
+    ax.set_ylim(yy[-1], 0)
+    ax.set_xlabel("x / a")
+    ax.set_ylabel("y / a (depth)")
+    ax.set_title(f"velocity field and its three zones, rough wall, θ = {r.theta_deg:g}°")
+    leg = ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
+                    frameon=False)
+    for h in leg.legend_handles if hasattr(leg, "legend_handles") else leg.legendHandles:
+        if h.get_color() == "w":
+            h.set_color("0.5")
+    _save(fig, path)
