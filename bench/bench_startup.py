@@ -33,6 +33,15 @@ CHILD = str(C.BENCH_DIR / "_startup_child.py")
 #: Fresh processes in a row on one cache dir: compile, then twice warm (a cache that
 #: keeps growing from one warm run to the next is recompiling something every time).
 MODES = ("cold", "warm", "warm 2")
+#: What "no new cache file in a warm run" means for each part.
+NO_NEW_FILES = {
+    "integrator": ". That does not prove that everything came from the cache: functions "
+                  "built with `cache=False` (the `make_solver` closures behind `solve_ivp` "
+                  "and a Python call of `S.integrate`) are compiled in every process without "
+                  "leaving files, and the warm first-call times above are that compilation.",
+    "physics": " (the physics kernels call the closures from module-level `cache=True` "
+               "functions, which are cached together with them).",
+}
 
 
 def _files(d):
@@ -110,10 +119,11 @@ def report(integ, phys, info):
         if "new_cache_files" in w:
             new = w["new_cache_files"]
             funcs = sorted({os.path.basename(f).split("-")[0] for f in new})
-            out += [f"Cache files written by the **third** {name} process (second warm one): {len(new)}"
+            out += [f"Cache files written by the **third** {name} process (second warm one): "
+                    f"{len(new)}"
                     + (" (cache misses: new entries for " + ", ".join(f"`{f}`" for f in funcs)
                        + "; these were compiled again although the cache was warm)."
-                       if new else " (every function came from the cache)."), ""]
+                       if new else NO_NEW_FILES[name]), ""]
         for mode in MODES:
             if "error" in res.get(mode, {}):
                 out += [f"{name} {mode} run failed:", "```", res[mode]["error"], "```", ""]
