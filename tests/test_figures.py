@@ -189,7 +189,11 @@ def test_fig11_slopes_and_surface_velocity_near_mu2(data):
     assert t[-3:] == pytest.approx([0.991 * MU_2, 0.994 * MU_2, 0.997 * MU_2], rel=1e-12)
     v, ww = d["v_max_star"], d["w_wall_surface_star"]
     assert np.all(np.diff(v) > 0)
-    # "the surface velocity increases more rapidly than the velocities in the bulk"
+    # "the surface velocity increases more rapidly than the velocities in the bulk": from
+    # 0.991 to 0.997 μ2, V_max grows by ~50 %, w(0, y = a/2) by ~6 %
+    (h1, w1), (h3, w3) = d["profiles"][-3], d["profiles"][-1]
+    bulk = np.interp(0.5, h3, w3) / np.interp(0.5, h1, w1)
+    assert v[-1] / v[-3] > 1.3 and 1.0 < bulk < 1.1
     assert (v[-1] - ww[-1]) / (v[-3] - ww[-3]) > 1.0
     for (h, w), hb in zip(d["profiles"], d["h_bagnold_over_a"]):
         assert 0 < hb < h[-1]

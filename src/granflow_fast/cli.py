@@ -1,4 +1,4 @@
-"""Command-line front end: ``granflow deadzone | solve | phase | sweep``.
+"""Command-line front end: ``granflow deadzone | solve | phase | sweep | figures``.
 
 Every command prints a readable summary, or one JSON object with ``--json``.
 Invalid input exits with status 2 and a one-line message on stderr; nothing is
