@@ -35,11 +35,14 @@ from . import characteristics as ch
 
 #: Tolerance of the line traces relative to the outer tolerance (the outer
 #: right-hand side must be smooth to well below the outer tolerance).
-INNER_RTOL_FACTOR = 1e-2
+INNER_RTOL_FACTOR = 1e-3
 #: Shooting: bracket growth and iteration limit.
 GROW = 2.0
 MAX_BRACKET = 200
 MAX_SHOOT_ITER = 100
+#: A shooting whose best line (δ = 0, reaching the surface) falls short of the wall by less
+#: than this many trace tolerances (in ln ξ) is the start of the matching zone.
+START_SLACK = 100.0
 #: Secant steps tried from the previous root before falling back to bracketing.
 SECANT_ITER = 6
 #: Outer march: largest ln(h_max / h_B) considered.
@@ -148,8 +151,12 @@ def make_matching(K):
             return SHOOT_FAILED, math.nan
         g_lo = math.log(out[0]) - target
         if g_lo <= 0.0:
-            if d_lo == 0.0 and g_lo > -1e-13:
-                return ch.OK, 0.0  # the start of the matching zone: tangency at the surface
+            if d_lo == 0.0 and g_lo > -START_SLACK * rtol:
+                # the start of the matching zone (tangency at the surface), to within the
+                # trace tolerance: the line from this depth that reaches the surface ends at
+                # the wall.  Near μ2 the march creeps along this boundary (β ≈ β* ≈ v/2), where
+                # the traces' rtol-level noise can put a trial stage just outside it.
+                return ch.OK, 0.0
             return NO_TANGENCY, math.nan
         # upper end: grow from the guess until ξ_t < target (g < 0)
         step = max(guess[0] - d_lo, 1e-6 * (1.0 + abs(bs)))
@@ -247,7 +254,10 @@ def make_matching(K):
             return (st, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan,
                     0, 0, 0, empty_z, empty_y, empty_q)
         rtol_in = rtol * INNER_RTOL_FACTOR
-        st, kind, xi_s, eta, ell, a_B, nfev0 = trace_line(tan_theta, 0.5 * v0, v0, 0.0, p,
+        # β*(v*) rather than v*/2 (equal to rounding): the first shooting then traces the very
+        # same line and finds δ = 0 exactly
+        st, kind, xi_s, eta, ell, a_B, nfev0 = trace_line(tan_theta, beta_star(v0, tan_theta, p),
+                                                          v0, 0.0, p,
                                                           rtol_in, ch.ETA_SWITCH, tw)
         if st != ch.OK or kind != ch.REACHED_SURFACE:
             return (ch.TRACE_FAILED, v0, math.nan, math.nan, math.nan, math.nan, math.nan,
