@@ -21,7 +21,8 @@ from .rheology import CustomLaw, JopLaw, Law
 #: 1e-8 relative of the high-precision computation (tests/test_bagnold.py).
 DEFAULT_RTOL = 1e-10
 #: Default outer tolerance of the rough-wall march: h_max, v_max, q and w_wall_surface are
-#: then within 1e-6 relative of the independent quadrature computation (tests/test_matching.py).
+#: then within 1e-6 relative of the independent quadrature computation
+#: (tests/test_matching_vs_quadrature.py).
 DEFAULT_RTOL_ROUGH = 1e-7
 #: Points of the returned centre-line profile.
 N_PROFILE = 201
