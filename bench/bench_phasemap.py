@@ -61,11 +61,13 @@ def _machine():
 def _map_run(res, threads):
     la0 = os.getloadavg()[0]
     t0 = time.perf_counter()
+    c0 = time.process_time()
     m = pm.phase_map(res=res, threads=threads)
+    cpu = time.process_time() - c0
     wall = time.perf_counter() - t0
     n = m["dpsi_dlnh"].size
     traced = int(np.count_nonzero(m["code"] == pm.kp.REACHED))
-    return {"res": res, "threads": threads, "seconds": m["seconds"], "wall": wall,
+    return {"res": res, "threads": threads, "seconds": m["seconds"], "wall": wall, "cpu": cpu,
             "pixels": n, "traced": traced, "pixels_per_s": n / m["seconds"],
             "traces_per_s": traced / m["seconds"],
             "mean_nfev": float(m["nfev"][m["code"] == pm.kp.REACHED].mean()),
@@ -137,22 +139,30 @@ def main(argv=None):
         "Default ranges: θ over (atan μs, atan μ2) (pixel centres), ψ from ψ*(θ at 10 %) − 1 "
         "to ψ*(θ at 90 %) + 1.  Pixels with B* ≥ B_max (no solution) are flagged, not traced.",
         "",
-        "| threads | time [s] | pixels/s | traced pixels | traces/s | mean nfev per trace | "
-        "load (1 min) before → after |",
-        "|---|---|---|---|---|---|---|",
+        "| threads | time [s] | CPU time [s] | pixels/s | traced pixels | traces/s | "
+        "mean nfev per trace | load (1 min) before → after |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in big:
-        lines.append(f"| {r['threads']} | {r['seconds']:.2f} | {r['pixels_per_s']:,.0f} | "
+        lines.append(f"| {r['threads']} | {r['seconds']:.2f} | {r['cpu']:.2f} | "
+                     f"{r['pixels_per_s']:,.0f} | "
                      f"{r['traced']:,} ({r['traced'] / r['pixels']:.1%}) | "
                      f"{r['traces_per_s']:,.0f} | {r['mean_nfev']:.0f} | "
                      f"{r['load1_before']:.2f} → {r['load1_after']:.2f} |")
     s = out["speedup"]
     if s["map"] is not None:
-        lines += ["", f"Speed-up 1 → {thread_counts[-1]} threads: **{s['map']:.2f}×**"]
+        b1, b2 = big_by_t[thread_counts[0]], big_by_t[thread_counts[-1]]
+        lines += ["", f"Speed-up 1 → {thread_counts[-1]} threads: **{s['map']:.2f}×**; "
+                  f"CPU time {b1['cpu']:.2f} s → {b2['cpu']:.2f} s (the work does not grow "
+                  "with the threads when these are close), CPU/wall with "
+                  f"{thread_counts[-1]} threads {b2['cpu'] / b2['wall']:.2f} (2.0 = both cores "
+                  "all the time)."]
     lines += ["", "## (θ, ψ) map, 256 × 256, minimum of repeats (1 and 2 threads interleaved)", "",
-              "| threads | time [s] | pixels/s |", "|---|---|---|"]
+              "| threads | time [s] | CPU time [s] | pixels/s | load before |",
+              "|---|---|---|---|---|"]
     for r in small_best.values():
-        lines.append(f"| {r['threads']} | {r['seconds']:.3f} | {r['pixels_per_s']:,.0f} |")
+        lines.append(f"| {r['threads']} | {r['seconds']:.3f} | {r['cpu']:.3f} | "
+                     f"{r['pixels_per_s']:,.0f} | {r['load1_before']:.2f} |")
     if s["map_256"] is not None:
         lines += ["", f"Speed-up: **{s['map_256']:.2f}×**"]
     lines += ["", "## Matching-ODE direction field, θ = 22.6°, 64 × 64 wall-tangency shootings "

@@ -112,6 +112,11 @@ def test_bad_input_raises_before_writing(kwargs, tmp_path):
     assert not out.exists()
 
 
+def test_resume_needs_out():
+    with pytest.raises(ValueError, match="out="):
+        gf.sweep(25.0, resume=True, progress=False)
+
+
 def test_progress_bar(capsys):
     gf.sweep([22.0, 23.0], wall="no-slip", progress=True)
     err = capsys.readouterr().err

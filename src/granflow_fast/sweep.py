@@ -37,6 +37,7 @@ import re
 import socket
 import sys
 import threading
+import uuid
 
 import numba
 import numpy as np
@@ -583,6 +584,8 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
                 or chunk_size < 1:
             raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     root = None if out is None else os.fspath(out)
+    if resume and root is None:
+        raise ValueError("resume=True needs out= (the directory of the sweep to continue)")
     stored_cs = None
     if root is not None and resume and os.path.isfile(os.path.join(root, MANIFEST)):
         stored_cs = int(_read_manifest(root)["chunk_size"])
@@ -610,8 +613,9 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
             else:
                 from dask.distributed import as_completed
 
+                run = uuid.uuid4().hex  # task keys unique to this run
                 futures = [client.submit(_dask_chunk, spec.payload(), k, threads, pure=False,
-                                         key=f"granflow-sweep-chunk-{k}-{os.getpid()}-{id(spec)}")
+                                         key=f"granflow-sweep-{run}-chunk-{k}")
                            for k in pending]
                 for fut in as_completed(futures):
                     k, rows = fut.result()
