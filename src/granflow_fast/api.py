@@ -240,6 +240,19 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         **common)
 
 
+def _steady_slope(theta_deg, law):
+    """Validate a slope that must admit a steady flow; ``(θ, law, kernels, builtin, tan θ)``."""
+    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+    law = _resolve_law(law)
+    K, builtin = _kernels_for(law)
+    t = math.tan(math.radians(theta_deg))
+    lo, hi = law.tan_range
+    if not lo < t < hi:
+        raise ValueError(f"no steady flow at theta = {theta_deg:g} deg: tan(theta) outside "
+                         f"({lo:.6g}, {hi:.6g}), no fixed point")
+    return theta_deg, law, K, builtin, t
+
+
 def phase_diagram(theta_deg, psi=None, *, law=None):
     """The ψ phase diagram of Eq. 30 (Fig. 4): ``dψ/d ln h = B*(H) - 1/2`` at ``H = e^{-2ψ}``.
 
@@ -257,14 +270,7 @@ def phase_diagram(theta_deg, psi=None, *, law=None):
         the line cannot rise to the surface), ``psi_star`` (the fixed point) and
         ``psi_cross`` (where ``B* = B_max``; NaN if it is not bracketed by ``psi``).
     """
-    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
-    law = _resolve_law(law)
-    K, builtin = _kernels_for(law)
-    t = math.tan(math.radians(theta_deg))
-    lo, hi = law.tan_range
-    if not lo < t < hi:
-        raise ValueError(f"no steady flow at theta = {theta_deg:g} deg: tan(theta) outside "
-                         f"({lo:.6g}, {hi:.6g}), no fixed point")
+    theta_deg, law, K, builtin, t = _steady_slope(theta_deg, law)
     p = law.params
     H_s, st = ch.builtin_H_star(t, p) if builtin else K.H_star(t, p)
     if st != ch.OK:
@@ -424,13 +430,7 @@ def bagnold_line(theta_deg, *, law=None, rtol=1e-9, per_step=8):
         field, ``1 / (x sin α + y cos α)`` — the paper assumes it is 1 (Sect. 4.1) —,
         and ``H_star``, sampled ``per_step`` points per integrator step (dense output).
     """
-    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
-    law = _resolve_law(law)
-    K, builtin = _kernels_for(law)
-    t = math.tan(math.radians(theta_deg))
-    lo, hi = law.tan_range
-    if not lo < t < hi:
-        raise ValueError(f"no steady flow at theta = {theta_deg:g} deg: no Bagnold line")
+    theta_deg, law, K, builtin, t = _steady_slope(theta_deg, law)
     p = law.params
     rtol = check_rtol(rtol)
     if builtin:
