@@ -267,6 +267,10 @@ def _sweep_text(ctx):
     ns, ro = ctx.noslip(), ctx.rough()
     text = (f"{ns['tan_theta'].size} no-slip and {ro['tan_theta'].size} rough-wall slopes, "
             f"{ctx.law_text}, {ctx.geom_text}")
+    retried = int(np.sum(ro["rtol"] < api.DEFAULT_RTOL_ROUGH))
+    if retried:
+        text += (f"; {retried} rough-wall slope(s) failed at the default tolerance and were "
+                 "solved at a tighter one")
     if ro["failed"]:
         text += f"; {len(ro['failed'])} rough-wall slope(s) failed and are left out"
     return text
@@ -377,7 +381,7 @@ def _fig11(ctx):
         "Paper Fig. 11: rough-wall axis profiles w(0, y)/√(g a) against depth/a for tanθ = "
         + ", ".join(f"{t:.4f}" for t in tans)
         + f" (from μs to close to μ2; the last three are {', '.join(map(str, FIG11_MU2_FRACTIONS))}"
-        " μ2); circles at the limit of the Bagnold zone."
+        f" μ2); circles at the limit of the Bagnold zone. {ctx.law_text}, {ctx.geom_text}."
     ), {"tan_theta": np.array(tans), "v_max_star": np.array([r.v_max / s for r in results]),
         "w_wall_surface_star": np.array([r.w_wall_surface / s for r in results]),
         "h_bagnold_over_a": np.array([r.h_bagnold_over_a for r in results]),
