@@ -342,8 +342,8 @@ def _read_chunk(root, k, spec):
 
 
 def _chunks_on_disk(root, spec):
-    """Chunk numbers with a complete, valid file."""
-    done = []
+    """``{chunk: rows}`` of every chunk with a complete, valid file."""
+    done = {}
     try:
         names = os.listdir(os.path.join(root, CHUNK_DIR))
     except FileNotFoundError:
@@ -352,9 +352,10 @@ def _chunks_on_disk(root, spec):
         m = _CHUNK_RE.match(name)
         if m and int(m.group(1)) < spec.n_chunks:
             k = int(m.group(1))
-            if _read_chunk(root, k, spec) is not None:
-                done.append(k)
-    return sorted(done)
+            rows = _read_chunk(root, k, spec)
+            if rows is not None:
+                done[k] = rows
+    return dict(sorted(done.items()))
 
 
 def _read_manifest(root):
@@ -507,12 +508,7 @@ def load_sweep(path):
     if not os.path.isfile(os.path.join(root, MANIFEST)):
         raise FileNotFoundError(f"no sweep at {root} (no {MANIFEST})")
     spec = _Spec.from_manifest(_read_manifest(root))
-    chunks = {}
-    for k in _chunks_on_disk(root, spec):
-        rows = _read_chunk(root, k, spec)
-        if rows is not None:
-            chunks[k] = rows
-    return _assemble(spec, chunks, path=root)
+    return _assemble(spec, _chunks_on_disk(root, spec), path=root)
 
 
 # ----------------------------------------------------------------------- driver
