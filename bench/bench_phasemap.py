@@ -1,6 +1,6 @@
 """Throughput and parallel speed-up of the phase maps (issue 5 §3).
 
-(a) The (θ, ψ) map of Eq. 30 at 1024 × 1024 pixels (default ranges: θ over the open
+(a) The (θ, ψ) map of Eq. 30 at 1024 × 1024 pixels (minimum of 3 repeats) (default ranges: θ over the open
     interval (atan μs, atan μ2), ψ around the ψ* curve), one B*-line trace per pixel where
     B* < B_max, trace rtol 1e-6 (``phasemap.DEFAULT_TRACE_RTOL``), with 1 and 2 threads.
     Target: <= 60 s on 2 cores, speed-up >= 1.8.
@@ -89,7 +89,12 @@ def main(argv=None):
     pm.matching_field(22.6, res=4, solution=False)
     info["threading_layer"] = numba.threading_layer()
 
-    big = [_map_run(res, t) for t in thread_counts]
+    reps = 1 if args.quick else 3
+    runs = {t: [] for t in thread_counts}
+    for _ in range(reps):  # 1 and 2 threads interleaved: a change of load hits both
+        for t in thread_counts:
+            runs[t].append(_map_run(res, t))
+    big = [min(runs[t], key=lambda r: r["seconds"]) for t in thread_counts]
     small = {t: [] for t in thread_counts}
     for _ in range(1 if args.quick else 3):
         for t in thread_counts:
@@ -113,6 +118,7 @@ def main(argv=None):
 
     big_by_t = {r["threads"]: r for r in big}
     out = {"machine": info, "trace_rtol": pm.DEFAULT_TRACE_RTOL, "map": big,
+           "map_all_repeats": [r for t in thread_counts for r in runs[t]],
            "map_256_min_of_repeats": list(small_best.values()), "matching_field": list(field.values()),
            "speedup": {"map": speedup(big_by_t), "map_256": speedup(small_best),
                        "matching_field": speedup(field)}}
@@ -134,7 +140,7 @@ def main(argv=None):
         "Time = the compiled kernel's wall time after a warm-up call.",
         "",
         f"## (θ, ψ) map, {res} × {res} pixels, one B* trace per pixel (trace rtol "
-        f"{pm.DEFAULT_TRACE_RTOL:g})",
+        f"{pm.DEFAULT_TRACE_RTOL:g}), minimum of {reps} repeats",
         "",
         "Default ranges: θ over (atan μs, atan μ2) (pixel centres), ψ from ψ*(θ at 10 %) − 1 "
         "to ψ*(θ at 90 %) + 1.  Pixels with B* ≥ B_max (no solution) are flagged, not traced.",
@@ -144,7 +150,8 @@ def main(argv=None):
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in big:
-        lines.append(f"| {r['threads']} | {r['seconds']:.2f} | {r['cpu']:.2f} | "
+        others = ", ".join(f"{x['seconds']:.2f}" for x in runs[r["threads"]])
+        lines.append(f"| {r['threads']} | {r['seconds']:.2f} (all: {others}) | {r['cpu']:.2f} | "
                      f"{r['pixels_per_s']:,.0f} | "
                      f"{r['traced']:,} ({r['traced'] / r['pixels']:.1%}) | "
                      f"{r['traces_per_s']:,.0f} | {r['mean_nfev']:.0f} | "

@@ -34,7 +34,7 @@ PIXEL = {kp.REACHED: "reached_surface", kp.NO_SOLUTION: "no_solution",
          kp.NOT_TRACED: "not_traced"}
 
 #: Tolerance of the per-pixel B* traces.  ξ_s is then within ~1e-6 relative of a trace at
-#: 1e-10 (tests/test_phasemap.py), and 1024 x 1024 pixels take ~15 s on two cores
+#: 1e-10 (tests/test_phasemap.py), and 1024 x 1024 pixels take ~4 s on two cores
 #: (bench/results/phasemap.md).
 DEFAULT_TRACE_RTOL = 1e-6
 #: Tolerance of the per-pixel wall-tangency shootings of the matching field (the rough-wall
