@@ -135,7 +135,8 @@ def main():
         ["RHS evaluations, all traces", f"{nfev}"],
         ["time of one trace (mid matching zone)", C.fmt_time(t_trace) + f" ({int(nfev_trace)} RHS)"],
         ["total time", C.fmt_time(t_tot)],
-        ["share in traces (traces × one trace)", f"{100 * n_traces * t_trace / t_tot:.0f} %"],
+        ["total time / RHS evaluations (all trace work: step, events, shooting)",
+         C.fmt_time(t_tot / nfev)],
         ["target ≤ 50 ms", "pass" if t_tot <= TARGET_TIME else "FAIL"],
     ]
     md = ["## Rough wall: whole solution for one θ (`bench/bench_rough.py`)", "",

@@ -15,8 +15,9 @@ import quad_matching as qm
 from granflow_fast import api
 
 SCALARS = ["h_max", "v_max", "q", "w_wall_surface", "h_bagnold"]
-# gentle (near μs), the paper's 22.6°, steep, and near μ2 (μ2 - tanθ = 5e-4)
-THETAS = [21.0, 22.6, 28.0, 32.6]
+# tanθ - μs = 1e-4 (H* ~ 1e7), gentle, the paper's 22.6°, steep, and near μ2
+# (μ2 - tanθ = 5e-4 and 1e-4, where the default tightens rtol: api.NEAR_MU2)
+THETAS = [math.degrees(math.atan(0.3801)), 21.0, 22.6, 28.0, 32.6, math.degrees(math.atan(0.6399))]
 
 
 @pytest.mark.parametrize("theta", THETAS)

@@ -24,6 +24,11 @@ DEFAULT_RTOL = 1e-10
 #: then within 1e-6 relative of the independent quadrature computation
 #: (tests/test_matching_vs_quadrature.py).
 DEFAULT_RTOL_ROUGH = 1e-7
+#: Within this distance of the law's upper friction (μ2 for Jop) the march's error constant
+#: grows (measured 2.9e-6 at tanθ = 0.6399 with rtol 1e-7): the default tightens to
+#: DEFAULT_RTOL_ROUGH_NEAR_MU2 there, which restores 1e-6 (tests/test_matching_vs_quadrature.py).
+NEAR_MU2 = 1e-3
+DEFAULT_RTOL_ROUGH_NEAR_MU2 = 1e-9
 #: Points of the returned centre-line profile.
 N_PROFILE = 201
 
@@ -149,7 +154,8 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         ``"rough"``: with the wall-slip matching zone (Sect. 4.2.2).
     rtol : float, optional
         Relative tolerance.  No-slip: of the traces and root finders (default 1e-10).
-        Rough: of the outer march in ln h; the line traces run at ``rtol/100`` (default 1e-7).
+        Rough: of the outer march in ln h; the line traces run at ``rtol/1000`` (default
+        1e-7; 1e-9 within 1e-3 of the law's upper friction μ(I -> ∞), see ``NEAR_MU2``).
     profiles : bool
         Also return the velocity profiles on the axis and on the wall (rough wall: a few
         extra shootings).
@@ -177,6 +183,8 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
     if rtol is None:
         rtol = DEFAULT_RTOL if wall == "no-slip" else DEFAULT_RTOL_ROUGH
+        if wall == "rough" and law.tan_range[1] - math.tan(math.radians(theta_deg)) < NEAR_MU2:
+            rtol = DEFAULT_RTOL_ROUGH_NEAR_MU2
     rtol = check_rtol(rtol, lo=1e-13 if wall == "no-slip" else 1e-11, hi=1e-3)
     tan_theta = math.tan(math.radians(theta_deg))
     K, builtin = _kernels_for(law)
