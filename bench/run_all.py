@@ -24,6 +24,9 @@ SCRIPTS = [
     ("bench_integrator.py", "integrator.md"),
     ("bench_noslip.py", "noslip.md"),
     ("bench_startup.py", "startup.md"),
+    ("bench_rough.py", "rough.md"),
+    ("bench_phasemap.py", "phasemap.md"),
+    ("bench_sweep.py", "sweep.md"),
 ]
 
 

@@ -54,15 +54,28 @@ def _fail(message):
     return 2
 
 
-def _emit(result, as_json, lines):
+def _emit(result, as_json, lines, accuracy=None):
     if as_json:
-        print(json.dumps(result.to_dict(), allow_nan=False))
+        d = result.to_dict()
+        if accuracy is not None:
+            d["rel_accuracy"] = accuracy  # claimed relative accuracy of the scalars
+        print(json.dumps(d, allow_nan=False))
     else:
         print("\n".join(lines))
 
 
 def _fmt(x, spec=".10g"):
     return "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
+
+
+def _digits(accuracy):
+    """Significant digits worth printing for a claimed relative accuracy."""
+    return max(3, min(15, int(math.floor(-math.log10(accuracy))) + 1))
+
+
+#: Claimed relative accuracy per unit rtol (the tests bound the errors by these multiples:
+#: tests/test_constant_friction.py, test_bagnold.py, test_matching_vs_quadrature.py).
+ACCURACY_PER_RTOL = {"deadzone": 50.0, "no-slip": 100.0, "rough": 10.0}
 
 
 # ------------------------------------------------------------------ deadzone
@@ -85,16 +98,18 @@ def _cmd_deadzone(ns):
             r = api.solve_deadzone(theta_deg=ns.theta, mu=ns.mu, rtol=ns.rtol)
     except ValueError as exc:
         return _fail(str(exc))
+    acc = ACCURACY_PER_RTOL["deadzone"] * r.rtol
+    spec = f".{_digits(acc)}g"
     lines = [f"constant friction dead zone (de Ryck et al., Sect. 3), R = tan(theta)/mu = {r.R:.10g}",
              f"status: {r.status}"]
     if r.success:
         lines += [
-            f"Lambda (traced, Eqs 10-11)        = {_fmt(r.Lambda)}",
-            f"Lambda (Eq. 14)                   = {_fmt(r.Lambda_eq14)}",
-            f"wall tangency depth / a           = {_fmt(r.wall_tangency_depth_over_a)}"
+            f"Lambda (traced, Eqs 10-11)        = {_fmt(r.Lambda, spec)}",
+            f"Lambda (Eq. 14)                   = {_fmt(r.Lambda_eq14, spec)}",
+            f"wall tangency depth / a           = {_fmt(r.wall_tangency_depth_over_a, spec)}"
             "   (= Lambda (1 - 1/R); the paper prints 1 - 1/R)",
-            f"tangency point (X_t, Y_t) = x/h, y/h = ({_fmt(r.X_t)}, {_fmt(r.Y_t)})",
-            f"rtol = {r.rtol:g}, nfev = {r.nfev}",
+            f"tangency point (X_t, Y_t) = x/h, y/h = ({_fmt(r.X_t, spec)}, {_fmt(r.Y_t, spec)})",
+            f"rtol = {r.rtol:g}, nfev = {r.nfev}; values shown to their accuracy, ~{acc:.0e} relative",
         ]
     else:
         lines.append(r.message)
@@ -106,7 +121,7 @@ def _cmd_deadzone(ns):
         except OSError as exc:
             return _fail(f"cannot write {ns.plot}: {exc}")
         lines.append(f"plot written to {ns.plot}")
-    _emit(r, ns.json, lines)
+    _emit(r, ns.json, lines, acc)
     return 0
 
 
@@ -165,30 +180,33 @@ def _cmd_solve(ns):
                     rtol=ns.rtol), ns.plot)
         except OSError as exc:
             return _fail(f"cannot write {ns.plot}: {exc}")
+    acc = ACCURACY_PER_RTOL[r.wall] * r.rtol
+    spec = f".{_digits(acc)}g"
     lines = [f"granular channel flow, theta = {r.theta_deg:g} deg, wall = {r.wall}, law = {law!r}",
              f"status: {r.status}"]
     if r.success:
         lines += [
-            f"H* (B* = 1/2, Eq. 28)          = {_fmt(r.H_star)}",
-            f"psi* = -ln(H*)/2 (Eq. 30)      = {_fmt(r.psi_star)}",
-            f"B_max(H*) (Eq. 25)             = {_fmt(r.B_max_at_H_star)}",
-            f"h_Bagnold                      = {_fmt(r.h_bagnold)} m   (h_Bagnold/a = {_fmt(r.h_bagnold_over_a)})",
-            f"L_theta (App. B)               = {_fmt(r.L_theta)}",
-            f"surface slope dY/dX (Eq. 33)   = {_fmt(r.surface_slope)}",
-            f"V_max (axis, surface)          = {_fmt(r.v_max)} m/s" + ("   (Eq. 37)" if r.wall == "no-slip" else ""),
-            f"q (exact integral of w)        = {_fmt(r.q)} m^2/s per unit width 2a",
-            f"q_paper (Eq. 39, no-slip)      = {_fmt(r.q_paper)} m^2/s",
-            f"a = {r.half_width:g} m, d = {r.diameter:g} m, g = {r.g:g} m/s^2, rtol = {r.rtol:g}",
+            f"H* (B* = 1/2, Eq. 28)          = {_fmt(r.H_star, spec)}",
+            f"psi* = -ln(H*)/2 (Eq. 30)      = {_fmt(r.psi_star, spec)}",
+            f"B_max(H*) (Eq. 25)             = {_fmt(r.B_max_at_H_star, spec)}",
+            f"h_Bagnold                      = {_fmt(r.h_bagnold, spec)} m   (h_Bagnold/a = {_fmt(r.h_bagnold_over_a, spec)})",
+            f"L_theta (App. B)               = {_fmt(r.L_theta, spec)}",
+            f"surface slope dY/dX (Eq. 33)   = {_fmt(r.surface_slope, spec)}",
+            f"V_max (axis, surface)          = {_fmt(r.v_max, spec)} m/s" + ("   (Eq. 37)" if r.wall == "no-slip" else ""),
+            f"q (exact integral of w)        = {_fmt(r.q, spec)} m^2/s per unit width 2a",
+            f"q_paper (Eq. 39, no-slip)      = {_fmt(r.q_paper, spec)} m^2/s",
+            f"a = {r.half_width:g} m, d = {r.diameter:g} m, g = {r.g:g} m/s^2, rtol = {r.rtol:g}; "
+            f"values shown to their accuracy, ~{acc:.0e} relative",
         ]
         if r.wall == "rough":
             lines[-1:-1] = [
-                f"h_max (end of the flow on the axis) = {_fmt(r.h_max)} m   (h_max/a = {_fmt(r.h_max_over_a)})",
-                f"w_wall_surface (wall slip at y = 0) = {_fmt(r.w_wall_surface)} m/s",
-                f"Lambda a, dead zone for mu = mu_s    = {_fmt(r.Lambda_mu_s * r.half_width)} m (Eq. 14)",
+                f"h_max (end of the flow on the axis) = {_fmt(r.h_max, spec)} m   (h_max/a = {_fmt(r.h_max_over_a, spec)})",
+                f"w_wall_surface (wall slip at y = 0) = {_fmt(r.w_wall_surface, spec)} m/s",
+                f"Lambda a, dead zone for mu = mu_s    = {_fmt(r.Lambda_mu_s * r.half_width, spec)} m (Eq. 14)",
             ]
     else:
         lines.append(r.message)
-    _emit(r, ns.json, lines)
+    _emit(r, ns.json, lines, acc)
     return 0
 
 
