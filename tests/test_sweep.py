@@ -18,8 +18,9 @@ from granflow_fast import cli
 
 sw = importlib.import_module("granflow_fast.sweep")  # the module (gf.sweep is the function)
 
-# slopes across the whole range (tan: 0.364 ... 0.65), with both ends outside (μs, μ2)
-THETAS = [20.0, 21.0, 22.6, 25.0, 28.0, 31.0, 32.4, 33.0]
+# slopes across the whole range (tan: 0.364 ... 0.65), with both ends outside (μs, μ2), and
+# one within api.NEAR_MU2 of μ2 (where solve_channel's default rough-wall rtol is tighter)
+THETAS = [20.0, 21.0, 22.6, 25.0, 28.0, 31.0, 32.4, math.degrees(math.atan(0.6395)), 33.0]
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +62,7 @@ def test_rows_equal_solve_channel_bit_for_bit(both, wall):
         for c in ("nfev", "n_outer_steps", "n_shootings"):
             assert both[c][k] == d[c], c
     ok = (both["wall"] == code) & (both["status"] == 0)
-    assert np.count_nonzero(ok) == 6  # the six slopes inside (atan 0.38, atan 0.64)
+    assert np.count_nonzero(ok) == 7  # the seven slopes inside (atan 0.38, atan 0.64)
 
 
 def test_law_parameters_equal_solve_channel():
@@ -129,11 +130,11 @@ def test_progress_bar(capsys):
 def test_out_load_and_resume_in_process(tmp_path, both):
     out = tmp_path / "s"
     r = gf.sweep(THETAS, wall="both", out=out, chunk_size=3, progress=False)
-    assert r.n_computed == r.n_points and r.computed_chunks == list(range(6))
+    assert r.n_computed == r.n_points and r.computed_chunks == list(range(6))  # 18 points
     assert _equal(r, both) and _equal(gf.load_sweep(out), both)
     assert _equal(gf.load_sweep(out / "manifest.json"), both)
     m = json.loads((out / "manifest.json").read_text())
-    assert m["complete"] and m["done"] == list(range(6)) and m["n_done_points"] == 16
+    assert m["complete"] and m["done"] == list(range(6)) and m["n_done_points"] == 18
     with pytest.raises(FileExistsError):
         gf.sweep(THETAS, wall="both", out=out, progress=False)
     with pytest.raises(ValueError, match="different sweep"):
@@ -150,7 +151,7 @@ def test_out_load_and_resume_in_process(tmp_path, both):
     (out / "manifest.json").write_text(json.dumps(m))
     (out / "chunks" / "chunk_000003.npy.123.tmp").write_bytes(b"half a chunk")
     partial = gf.load_sweep(out)
-    assert partial.n_done == 16 - 6
+    assert partial.n_done == 18 - 6
     assert np.all(partial["status"][3:6] == sw.PENDING) and np.isnan(partial["v_max"][3:6]).all()
     assert partial["theta_deg"][4] == both["theta_deg"][4]  # inputs are there for every point
     resumed = gf.sweep(THETAS, wall="both", out=out, resume=True, progress=False)

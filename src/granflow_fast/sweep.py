@@ -11,7 +11,8 @@ File format (a directory)
 ``manifest.json``
     ``format`` (``"granflow_fast.sweep"``), ``version``, ``axes`` (the five axes, in grid
     order; ``wall`` as names), ``shape``, ``n_points``, ``chunk_size``, ``n_chunks``,
-    ``settings`` (``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``),
+    ``settings`` (``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``,
+    ``rtol_rough_near_mu2``, ``near_mu2``),
     ``columns``, ``status_codes``, ``done`` (sorted chunk numbers), ``n_done_points``,
     ``complete``, ``runs`` (one entry per start or resume).  Rewritten atomically
     (temporary file, fsync, ``os.replace``) after every chunk.
@@ -101,7 +102,8 @@ class SweepResult(dict):
     shape : tuple
         Grid shape (n_theta, n_mu_s, n_mu_2, n_I0, n_wall); :meth:`grid` reshapes a column.
     settings : dict
-        ``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``.
+        ``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``,
+        ``rtol_rough_near_mu2``, ``near_mu2``.
     n_points, n_done : int
         Points in the grid, and points computed so far (``status != -1``).
     complete : bool
@@ -175,16 +177,24 @@ def _wall_axis(wall):
 
 
 def _rtols(rtol, walls):
-    """(rtol_rough, rtol_noslip) as solve_channel(rtol=...) would use them."""
+    """Tolerances as solve_channel(rtol=...) uses them.
+
+    Returns ``{"rtol_rough", "rtol_noslip", "rtol_rough_near_mu2", "near_mu2"}``: by default
+    a rough point with ``mu_2 - tan θ < near_mu2`` gets the tighter ``rtol_rough_near_mu2``
+    (``api.NEAR_MU2``, ``api.DEFAULT_RTOL_ROUGH_NEAR_MU2``); an explicit rtol is used as is.
+    """
     if rtol is None:
-        return api.DEFAULT_RTOL_ROUGH, api.DEFAULT_RTOL
+        return {"rtol_rough": api.DEFAULT_RTOL_ROUGH, "rtol_noslip": api.DEFAULT_RTOL,
+                "rtol_rough_near_mu2": api.DEFAULT_RTOL_ROUGH_NEAR_MU2,
+                "near_mu2": api.NEAR_MU2}
     from ._validate import check_rtol
 
     if "rough" in walls:
         check_rtol(rtol, lo=1e-11, hi=1e-3)
     if "no-slip" in walls:
         check_rtol(rtol, lo=1e-13, hi=1e-3)
-    return float(rtol), float(rtol)
+    return {"rtol_rough": float(rtol), "rtol_noslip": float(rtol),
+            "rtol_rough_near_mu2": float(rtol), "near_mu2": 0.0}
 
 
 def _threads(threads):
@@ -268,7 +278,8 @@ def _compute_rows(spec, start, stop, threads):
         try:
             ks.solve_points(a_ns, a_r, cols["theta_deg"], cols["mu_s"], cols["mu_2"],
                             cols["I0"], cols["wall"], s["half_width"], s["diameter"], s["g"],
-                            s["rtol_rough"], s["rtol_noslip"], fo, io, threads)
+                            s["rtol_rough"], s["rtol_noslip"], s["rtol_rough_near_mu2"],
+                            s["near_mu2"], fo, io, threads)
         finally:
             numba.set_num_threads(old)
     rows = np.empty(n, dtype=_ROW_DTYPE)
@@ -529,7 +540,8 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
     half_width, diameter, g : float
         a [m], d [m], gravity [m/s²], as for :func:`~granflow_fast.solve_channel`.
     rtol : float, optional
-        As ``solve_channel(rtol=...)``; default 1e-7 for the rough wall, 1e-10 no-slip.
+        As ``solve_channel(rtol=...)``; default as there: 1e-10 no-slip, 1e-7 for the rough
+        wall (1e-9 within 1e-3 of μ2).
     out : path, optional
         Output directory, written chunk by chunk (see the module docstring).  Without it
         the table is only returned.
@@ -566,11 +578,9 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
         "I0": _axis("I0", I0, positive=True),
     }
     walls = _wall_axis(wall)
-    rtol_rough, rtol_noslip = _rtols(rtol, walls)
     settings = {"half_width": check_number("half_width", half_width, positive=True),
                 "diameter": check_number("diameter", diameter, positive=True),
-                "g": check_number("g", g, positive=True),
-                "rtol_rough": rtol_rough, "rtol_noslip": rtol_noslip}
+                "g": check_number("g", g, positive=True), **_rtols(rtol, walls)}
     if client is not None and threads is None:
         threads = 1
     threads = _threads(threads)

@@ -72,11 +72,13 @@ def lambda_eq14(R):
 
 @njit(cache=True, error_model="numpy")
 def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d, g,
-                rtol, fo, io):
+                rtol, rtol_near, near, fo, io):
     """One point: writes the row ``fo`` (NF floats) and ``io`` (NI ints).
 
     ``rtol`` is the tolerance of the point's wall type (the rough-wall outer tolerance, or
-    the no-slip one), as ``solve_channel(rtol=...)``.
+    the no-slip one), as ``solve_channel(rtol=...)``; a rough point with
+    ``mu_2 - tan θ < near`` uses ``rtol_near`` instead (``solve_channel``'s default rtol
+    near μ2: ``api.NEAR_MU2``, ``api.DEFAULT_RTOL_ROUGH_NEAR_MU2``).
     """
     nan = math.nan
     for k in range(NF):
@@ -97,6 +99,8 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     p[1] = mu_s
     p[2] = mu_2
     p[3] = I0
+    if rough and mu_2 - tan_theta < near:
+        rtol = rtol_near
     rtol_ns = rtol * 1e-2 if rough else rtol
     st, H, Bm, xi_s, ell, area, nfev = _call_noslip(addr_noslip, (tan_theta, p, rtol_ns))
     io[I_NFEV] = nfev
@@ -166,7 +170,7 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d, g,
-                 rtol_rough, rtol_noslip, fout, iout, nt):
+                 rtol_rough, rtol_noslip, rtol_near, near, fout, iout, nt):
     """Solve every point ``k`` of the 1-D input arrays into rows ``fout[k]``, ``iout[k]``.
 
     ``wall[k]`` is 0 (rough) or 1 (no-slip).  ``nt`` worker lanes (the thread count:
@@ -182,4 +186,5 @@ def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d,
                 break
             rough = wall[k] == 0
             solve_point(addr_noslip, addr_rough, theta_deg[k], mu_s[k], mu_2[k], I0[k], rough,
-                        a, d, g, rtol_rough if rough else rtol_noslip, fout[k], iout[k])
+                        a, d, g, rtol_rough if rough else rtol_noslip, rtol_near, near,
+                        fout[k], iout[k])
