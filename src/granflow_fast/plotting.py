@@ -94,37 +94,11 @@ def plot_phase(diagram, path):
 
 
 def plot_flow_net(net, path, theta_deg):
-    """Fig. 6 with the flow net: Bagnold iso-lines, ξ-lines (Eq. 19), the dead zone (μ = μs)."""
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for x, y in net["iso"]:
-        for sgn in (1, -1):
-            ax.plot(sgn * x, y, color="tab:blue", lw=0.8)
-    for x, y in net["xi"]:
-        for sgn in (1, -1):
-            ax.plot(sgn * x, y, color="tab:orange", lw=0.8)
-    xb, yb = net["boundary"]
-    for sgn in (1, -1):
-        ax.plot(sgn * xb, yb, "k-", lw=1.8)
-    ax.plot([], [], color="tab:blue", lw=0.8, label="iso-velocity lines (Bagnold zone)")
-    ax.plot([], [], color="tab:orange", lw=0.8, label="ξ-lines (Eq. 19)")
-    ax.plot([], [], "k-", lw=1.8, label=f"Bagnold zone, h_B/a = {net['h_bagnold_over_a']:.4f}")
-    depth = 1.15 * net["h_bagnold_over_a"]
-    dz = net["deadzone"]
-    if dz is not None:
-        for sgn in (1, -1):
-            ax.plot(sgn * dz["x"], dz["y"], "k--", lw=1.2)
-        ax.plot([], [], "k--", label=f"dead zone, constant μ = μs (Λ = {dz['Lambda']:.4f})")
-        depth = max(depth, 1.15 * dz["Lambda"])
-    for side in (-1, 1):
-        ax.plot([side, side], [0, depth], "k-", lw=2.5)
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_xlim(-1.05, 1.05)
-    ax.set_ylim(depth, -0.02 * depth)
-    ax.set_xlabel("x / a")
-    ax.set_ylabel("y / a (depth)")
-    ax.set_title(f"Fig. 6: flowing and non-flowing zones, θ = {theta_deg:g}°")
-    ax.legend(fontsize=8, loc="lower center")
-    _save(fig, path)
+    """Fig. 6 with the flow net: Bagnold iso-lines, ξ-lines (Eq. 19), the dead zone (μ = μs).
+
+    :func:`plot_zones` without the end of the matching zone.
+    """
+    plot_zones(net, path, theta_deg)
 
 
 def plot_profiles(result, path):
