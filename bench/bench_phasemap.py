@@ -109,6 +109,33 @@ def main(argv=None):
                 best = f["seconds"]
         field[t] = {"threads": t, "seconds": best, "shootings": 64 * 64,
                     "shootings_per_s": 64 * 64 / best}
+    # the scipy reference of one pixel's work: the same B* trace with solve_ivp (two phases)
+    import math
+    import time as _time
+
+    from granflow_fast.reference import bagnold as rb
+    from granflow_fast.reference.laws import Jop
+
+    law = Jop()
+    ref_pixels = []
+    for th_deg in (21.5, 24.0, 27.0, 30.0):
+        th = math.radians(th_deg)
+        H_s = rb.H_star(th, law)
+        for f in (0.5, 1.0, 2.0):
+            ref_pixels.append((th, H_s * f))
+    n_ok = 0
+    t_ref = 0.0
+    for th, H in ref_pixels:
+        B = rb.B_star(H, th, law)
+        if B < rb.B_max(H, th, law):
+            t0 = _time.perf_counter()
+            try:
+                rb.bagnold_line(th, law, rtol=pm.DEFAULT_TRACE_RTOL, H=H, B=B)
+            except ValueError:  # the reference's phase 2 can step outside its domain here
+                continue
+            t_ref += _time.perf_counter() - t0
+            n_ok += 1
+    ref_trace = t_ref / max(n_ok, 1)
     info["load_end"] = os.getloadavg()
 
     def speedup(rows):
@@ -164,6 +191,12 @@ def main(argv=None):
                   "with the threads when these are close), CPU/wall with "
                   f"{thread_counts[-1]} threads {b2['cpu'] / b2['wall']:.2f} (2.0 = both cores "
                   "all the time)."]
+    one = big_by_t[thread_counts[0]]
+    lines += ["", f"scipy reference, same trace (`reference.bagnold.bagnold_line`, rtol "
+              f"{pm.DEFAULT_TRACE_RTOL:g}, {n_ok} pixels): {ref_trace * 1e3:.2f} ms per traced pixel, "
+              f"i.e. {1 / ref_trace:,.0f} traces/s against {one['traces_per_s']:,.0f} on 1 thread "
+              f"here: **{one['traces_per_s'] * ref_trace:,.0f}×**; the 1024² map would take "
+              f"{one['traced'] * ref_trace / 3600:.1f} h with it."]
     lines += ["", "## (θ, ψ) map, 256 × 256, minimum of repeats (1 and 2 threads interleaved)", "",
               "| threads | time [s] | CPU time [s] | pixels/s | load before |",
               "|---|---|---|---|---|"]
