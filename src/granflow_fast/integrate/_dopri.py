@@ -90,6 +90,10 @@ CACHE_CLOSURES = False
 # doubling.
 DENSE_INITIAL_CAPACITY = 64
 
+# Raised (ValueError) by the kernels when fun(t, y, *args) (inplace=False)
+# returns a result whose length is not len(y).
+RHS_SHAPE_ERROR = "fun returned an array whose length differs from len(y0)"
+
 # Status codes; the messages are in ivp.MESSAGES.
 SUCCESS = 0              # reached t_bound
 TERMINATED = 1           # a terminal event occurred
@@ -473,7 +477,8 @@ def make_solver(fun, events=(), inplace=False):
         Right-hand side, an ``@njit`` function.  With ``inplace=True`` it is
         called as ``fun(t, y, dydt, *args)`` and writes :math:`dy/dt` into
         ``dydt`` (no allocation).  With ``inplace=False`` it has scipy's
-        signature ``fun(t, y, *args)`` and returns :math:`dy/dt`, shape (n,).
+        signature ``fun(t, y, *args)`` and returns :math:`dy/dt`, shape (n,);
+        a result of another length raises ``ValueError(RHS_SHAPE_ERROR)``.
     events : tuple of numba.core.registry.CPUDispatcher, optional
         Event functions ``ev(t, y, *args) -> float``.  Their ``terminal`` and
         ``direction`` attributes are *not* read here: they are arguments of
@@ -597,6 +602,11 @@ def make_solver(fun, events=(), inplace=False):
         @njit(cache=CACHE_CLOSURES, inline="always")
         def rhs(t, y, out, args):
             value = fun(t, y, *args)
+            # numba does no bounds checking: a result of the wrong length
+            # would be read out of bounds.  One comparison per evaluation;
+            # solve_ivp turns this into its message with the shapes.
+            if len(value) != out.shape[0]:
+                raise ValueError(RHS_SHAPE_ERROR)
             for i in range(out.shape[0]):
                 out[i] = value[i]
 
