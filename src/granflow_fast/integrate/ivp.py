@@ -3,14 +3,22 @@
 Validation, the result object and the dense-output callable live here, in
 Python; the integration itself is one call of ``integrate_dense`` from
 :func:`granflow_fast.integrate.make_solver`.
+
+The fixed cost of a call matters (a short solve is a few microseconds of
+compiled work), so the Python side avoids numpy calls on tiny arrays:
+scalars are checked in Python, arrays in small cached ``@njit`` helpers,
+workspaces are reused from a pool (see ``_POOLS``), and ``fun`` and the
+events are called on their own only to explain a failure (``_diagnose``).
 """
 
 import math
 import numbers
+import re
 import warnings
 
 import numpy as np
-from numba.core.errors import NumbaError, TypingError
+from numba import njit
+from numba.core.errors import NumbaError
 from numba.core.registry import CPUDispatcher
 
 from . import _dopri
@@ -42,6 +50,17 @@ MESSAGES = {
 
 # make_solver per (fun, events): repeated calls reuse the compiled kernels.
 _SOLVERS = {}
+# Per (fun, events, n, EVENT_CAPACITY): the solver and a free list of _Slots.
+# Allocating a workspace from Python costs 7-14 us (a namedtuple of 18
+# arrays built in numba and boxed), more than the rest of a short solve, so
+# the workspaces are reused.  A call pops a slot and puts it back when it has
+# copied its results out; a call made meanwhile (from a callback, or another
+# thread) finds the list empty and allocates its own, so nested or concurrent
+# calls never share one.  The list holds at most as many slots as there were
+# calls in progress at once.
+_POOLS = {}
+_FLOAT64 = np.dtype(np.float64)
+_ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*m")
 
 
 class OdeResult(dict):
@@ -161,6 +180,94 @@ def _solver_for(fun, events):
     return solver
 
 
+class _Slot:
+    """A workspace and the kernel's array arguments, owned by one call."""
+
+    __slots__ = ("ws", "atol", "direction", "terminal", "atol_value",
+                 "event_attrs")
+
+    def __init__(self, n, n_events, capacity):
+        self.ws = _dopri._allocate_workspace(n, n_events, capacity)
+        self.atol = np.empty(n)
+        self.direction = np.empty(n_events)
+        self.terminal = np.empty(n_events, dtype=np.int64)
+        # What atol and (direction, terminal) hold, so that a call with the
+        # same settings as the last one writes nothing.
+        self.atol_value = math.nan
+        self.event_attrs = None
+
+    def atol_filled(self, value):
+        """``atol`` holding ``value`` in every component."""
+        if value != self.atol_value:
+            self.atol.fill(value)
+            self.atol_value = value
+        return self.atol
+
+    def event_arrays(self, direction, terminal):
+        """``direction`` and ``terminal`` holding these lists."""
+        if (direction, terminal) != self.event_attrs:
+            for e in range(len(direction)):
+                self.direction[e] = direction[e]
+                self.terminal[e] = terminal[e]
+            self.event_attrs = (direction, terminal)
+        return self.direction, self.terminal
+
+
+@njit(cache=True)
+def _all_positive_finite(x):
+    for i in range(x.shape[0]):
+        if not 0.0 < x[i] < math.inf:   # also False for NaN
+            return False
+    return True
+
+
+@njit(cache=True)
+def _transpose_checked(ts, ys, y_final, t0, t_final, sgn):
+    # The kernel's promises about its trajectory, checked in compiled code
+    # (np.diff & co. on tiny arrays cost ~10 us from Python): it starts at
+    # t0, ends at t_final in the state ws.y, and t moves strictly in the
+    # direction sgn.  Returns (ok, y) with y (n, m+1) = ys.T, C-contiguous
+    # (scipy's layout).
+    m1, n = ys.shape
+    ok = ts.shape[0] == m1 and ts[0] == t0 and ts[m1 - 1] == t_final
+    for i in range(m1 - 1):
+        if not sgn * (ts[i + 1] - ts[i]) > 0.0:
+            ok = False
+    for j in range(n):
+        if not ys[m1 - 1, j] == y_final[j]:   # as np.array_equal: NaN fails
+            ok = False
+    y = np.empty((n, m1))
+    for i in range(m1):
+        for j in range(n):
+            y[j, i] = ys[i, j]
+    return ok, y
+
+
+@njit(cache=True)
+def _transpose_checked_events(ts, ys, y_final, t0, t_final, sgn, ev_count,
+                              t_ev, y_ev):
+    # _transpose_checked, and the event records copied out of the
+    # workspace in one go (one copy per event from Python costs ~0.6 us):
+    # the records of all events, event after event, as T (total,) and
+    # Y (total, n).
+    ok, y = _transpose_checked(ts, ys, y_final, t0, t_final, sgn)
+    n_events, capacity = t_ev.shape
+    n = y_ev.shape[2]
+    total = 0
+    for e in range(n_events):
+        total += min(ev_count[e], capacity)
+    T = np.empty(total)
+    Y = np.empty((total, n))
+    k = 0
+    for e in range(n_events):
+        for i in range(min(ev_count[e], capacity)):
+            T[k] = t_ev[e, i]
+            for j in range(n):
+                Y[k, j] = y_ev[e, i, j]
+            k += 1
+    return ok, y, T, Y
+
+
 def _as_float(value, name):
     try:
         out = float(value)
@@ -170,37 +277,55 @@ def _as_float(value, name):
     return out
 
 
+def _is_count(value):
+    # An integer that is not a bool; type() first, since isinstance against
+    # the numbers ABC costs ~0.4 us.
+    return type(value) is int or (not isinstance(value, bool)
+                                  and isinstance(value, numbers.Integral))
+
+
 def _validate_events(events):
     # scipy's prepare_events: terminal is False/None/0 (not terminal), True
-    # (stop at the first occurrence) or a positive integer count.
+    # (stop at the first occurrence) or a positive integer count.  Returns
+    # (events, direction, terminal), the last two as lists (the caller
+    # copies them into its slot's arrays).
     if events is None:
-        return (), np.zeros(0), np.zeros(0, dtype=np.int64)
+        return (), [], []
     if callable(events):
         events = (events,)
     events = tuple(events)
-    direction = np.zeros(len(events))
-    terminal = np.zeros(len(events), dtype=np.int64)
+    direction = [0.0] * len(events)
+    terminal = [0] * len(events)
     for i, event in enumerate(events):
         if not isinstance(event, CPUDispatcher):
             raise TypeError(
                 "each event must be a numba.njit function "
                 f"ev(t, y, *args) -> float; event {i} is {event!r}")
         term = getattr(event, "terminal", None)
-        try:
-            count = int(term) if term is not None else 0
-            valid = term is None or (count == term and count >= 0)
-        except (TypeError, ValueError):
-            valid = False
-        if not valid:
-            raise ValueError("The `terminal` attribute of each event must be "
-                             "a boolean or positive integer.")
+        if term is None or term is False:
+            count = 0
+        elif term is True:
+            count = 1
+        else:
+            try:
+                count = int(term)
+                valid = count == term and count >= 0
+            except (TypeError, ValueError):
+                valid = False
+            if not valid:
+                raise ValueError("The `terminal` attribute of each event "
+                                 "must be a boolean or positive integer.")
         terminal[i] = count
-        direction[i] = _as_float(getattr(event, "direction", 0), "direction")
+        value = getattr(event, "direction", 0)
+        direction[i] = (value if type(value) is float
+                        else _as_float(value, "direction"))
     return events, direction, terminal
 
 
 def _compile_error(what, exc):
-    first = str(exc).strip().splitlines()
+    # numba highlights nested errors with ANSI codes; _diagnose re-raises
+    # the one from the kernel's compilation (numba caches failed compiles).
+    first = _ANSI_ESCAPE.sub("", str(exc)).strip().splitlines()
     detail = first[0] if first else type(exc).__name__
     return TypeError(
         f"{what} could not be compiled by numba for these arguments "
@@ -266,7 +391,8 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
         ``fun`` or an event is not an ``@njit`` function, or does not compile
         for these arguments.
     ValueError
-        Invalid ``t_span``, ``y0``, tolerances, steps or event attributes.
+        Invalid ``t_span``, ``y0``, tolerances, steps or event attributes;
+        ``fun`` returns an array whose shape is not ``(n,)``.
 
     Notes
     -----
@@ -275,6 +401,12 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     closer than about ``h / n_sub`` (scipy compares only the step ends and
     misses both).  An event function that is exactly 0 at ``t0`` is not
     reported there.  See :func:`granflow_fast.integrate.make_solver`.
+
+    The first call for a given ``fun`` and events compiles the kernels (a
+    few seconds); later calls reuse them, and a workspace per
+    ``(fun, events, len(y0))``.  A call made while another is running (from
+    ``fun`` or an event through ``numba.objmode``, or from another thread)
+    gets a workspace of its own.
 
     The step sequence is scipy's: same initial step, error norm and step
     controller.  Differences from scipy are at the level of floating-point
@@ -293,6 +425,9 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     >>> bool(abs(res.y[0, -1] - np.exp(-2.0)) < 1e-7)
     True
     """
+    # Fast paths first: the common input (a float64 array, float
+    # tolerances, int counts) is validated with a few scalar tests; anything
+    # else takes the general path, with the same checks and messages.
     if method != "RK45":
         raise ValueError(f"`method` must be 'RK45' (the only method "
                          f"implemented), got {method!r}")
@@ -311,19 +446,11 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     if not (math.isfinite(t0) and math.isfinite(t1)):
         raise ValueError(f"`t_span` must be finite, got {t_span!r}")
 
-    y0 = np.asarray(y0)
-    if np.iscomplexobj(y0):
-        raise ValueError("`y0` must be real: complex states are not "
-                         "supported")
-    if y0.ndim != 1:
-        raise ValueError(f"`y0` must be 1-D, got shape {y0.shape}")
-    if y0.size == 0:
-        raise ValueError("`y0` must have at least one component")
-    try:
-        y0 = np.ascontiguousarray(y0, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError("`y0` must be an array of real numbers") from exc
-    if not np.all(np.isfinite(y0)):
+    # What np.ascontiguousarray(y0, dtype=float64) would return unchanged.
+    if not (type(y0) is np.ndarray and y0.dtype is _FLOAT64
+            and y0.ndim == 1 and y0.size and y0.flags.c_contiguous):
+        y0 = _as_state(y0)
+    if not _dopri._all_finite(y0):
         raise ValueError("`y0` must be finite (no NaN or inf)")
     n = y0.size
 
@@ -335,19 +462,26 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
                       f"Setting `rtol = np.maximum(rtol, {RTOL_FLOOR})`.",
                       stacklevel=2)
         rtol = RTOL_FLOOR
-    try:
-        atol_arr = np.asarray(atol, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError("`atol` must be a number or an array of shape "
-                         "(n,)") from exc
-    if atol_arr.ndim == 0:
-        atol_arr = np.full(n, float(atol_arr))
-    elif atol_arr.shape != (n,):
-        raise ValueError(f"`atol` has wrong shape {atol_arr.shape}: expected "
-                         f"a scalar or shape ({n},)")
-    if not (np.all(np.isfinite(atol_arr)) and np.all(atol_arr > 0)):
+    # A scalar atol is kept as a float (the slot's array is filled with it
+    # below); an array atol is passed on as given, once checked.
+    if type(atol) is float:
+        atol_value, atol_arr = atol, None
+    else:
+        try:
+            atol_arr = np.asarray(atol, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError("`atol` must be a number or an array of shape "
+                             "(n,)") from exc
+        if atol_arr.ndim == 0:
+            atol_value, atol_arr = float(atol_arr), None
+        elif atol_arr.shape != (n,):
+            raise ValueError(f"`atol` has wrong shape {atol_arr.shape}: "
+                             f"expected a scalar or shape ({n},)")
+        else:
+            atol_arr = np.ascontiguousarray(atol_arr)
+    if not (0.0 < atol_value < math.inf if atol_arr is None
+            else _all_positive_finite(atol_arr)):   # NaN fails both
         raise ValueError("`atol` must be positive and finite")
-    atol_arr = np.ascontiguousarray(atol_arr)
 
     if first_step is None:
         first = 0.0
@@ -360,13 +494,10 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     max_step = _as_float(max_step, "max_step")
     if not max_step > 0:   # also rejects NaN
         raise ValueError("`max_step` must be positive.")
-    if (isinstance(max_steps, bool) or not isinstance(max_steps,
-                                                      numbers.Integral)
-            or max_steps < 1):
+    if not _is_count(max_steps) or max_steps < 1:
         raise ValueError(f"`max_steps` must be an integer >= 1, got "
                          f"{max_steps!r}")
-    if (isinstance(n_sub, bool) or not isinstance(n_sub, numbers.Integral)
-            or n_sub < 1):
+    if not _is_count(n_sub) or n_sub < 1:
         raise ValueError(f"`n_sub` must be an integer >= 1, got {n_sub!r}")
     try:
         args = tuple(args)
@@ -376,76 +507,140 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
 
     has_events = events is not None
     events, direction, terminal = _validate_events(events)
+    n_events = len(events)
 
     if t0 == t1:
-        return _result(np.array([t0]), y0[None, :], np.zeros((0, n, 4)),
-                       [np.zeros(0) for _ in events],
-                       [np.zeros((0, n)) for _ in events], has_events,
-                       dense_output, 0, 0, SUCCESS)
+        t = np.array([t0])
+        y = y0[:, None].copy()
+        sol = OdeSolution(t.copy(), y.T.copy(), np.zeros((0, n, 4))) \
+            if dense_output else None
+        return _result(t, y, sol, [np.zeros(0) for _ in events],
+                       [np.zeros((0, n)) for _ in events], has_events, 0, 0,
+                       SUCCESS)
 
-    # Compile fun (and the events) on their own first: an error then names
-    # the culprit, and the result's shape can be checked.
-    # (numba raises TypingError, or a plain TypeError for a wrong number of
-    # arguments.)
-    try:
-        value = fun(t0, y0.copy(), *args)
-    except (NumbaError, TypeError) as exc:
-        raise _compile_error("fun", exc) from exc
-    if np.shape(value) != (n,):
-        raise ValueError(f"fun must return an array of shape ({n},) like y0; "
-                         f"it returned shape {np.shape(value)}")
-    for i, event in enumerate(events):
-        try:
-            g = event(t0, y0.copy(), *args)
-        except (NumbaError, TypeError) as exc:
-            raise _compile_error(f"event {i}", exc) from exc
-        if np.ndim(g) != 0 or np.iscomplexobj(g):
-            raise ValueError(f"event {i} must return a real scalar, got "
-                             f"{g!r}")
-
-    solver = _solver_for(fun, events)
     capacity = EVENT_CAPACITY
-    while True:
-        ws = _dopri._allocate_workspace(n, len(events), capacity)
-        try:
-            code, t_final, nfev, n_steps, ts, ys, Qs = solver.integrate_dense(
-                t0, t1, y0, args, rtol, atol_arr, first, max_step,
-                int(max_steps), direction, terminal, int(n_sub), ws)
-        except TypingError as exc:
-            raise _compile_error("fun or an event", exc) from exc
-        if code != EVENT_OVERFLOW:
-            break
-        capacity = int(ws.ev_count.max())
+    key = (fun, events, n, capacity)
+    pool = _POOLS.get(key)
+    if pool is None:
+        pool = _POOLS[key] = (_solver_for(fun, events), [])
+    solver, free = pool
+    slot = free.pop() if free else _Slot(n, n_events, capacity)
+    try:
+        if atol_arr is None:
+            atol_arr = slot.atol_filled(atol_value)
+        direction, terminal = slot.event_arrays(direction, terminal)
+        ws = slot.ws
+        while True:
+            try:
+                code, t_final, nfev, n_steps, ts, ys, Qs = (
+                    solver.integrate_dense(
+                        t0, t1, y0, args, rtol, atol_arr, first, max_step,
+                        int(max_steps), direction, terminal, int(n_sub),
+                        ws))
+            except (NumbaError, TypeError, ValueError) as exc:
+                _diagnose(exc, fun, events, t0, y0, args)
+                raise
+            if code != EVENT_OVERFLOW:
+                break
+            # Rerun (deterministic) with room for every occurrence; this
+            # workspace is not pooled, to keep only small ones alive.
+            capacity = int(ws.ev_count.max())
+            ws = _dopri._allocate_workspace(n, n_events, capacity)
 
-    counts = np.minimum(ws.ev_count, capacity)
-    t_events = [ws.t_ev[e, :counts[e]].copy() for e in range(len(events))]
-    y_events = [ws.y_ev[e, :counts[e]].copy() for e in range(len(events))]
-    _check_invariants(code, t0, t1, t_final, ts, ys, ws, t_events)
-    return _result(ts.copy(), ys.copy(), Qs.copy(), t_events, y_events,
-                   has_events, dense_output, nfev, n_steps, code)
-
-
-def _check_invariants(code, t0, t1, t_final, ts, ys, ws, t_events):
-    # What the kernel promises; a failure here is a bug in the kernel.
-    d = np.diff(ts) * np.sign(t1 - t0)
-    ok = ts[0] == t0 and ts[-1] == t_final and np.all(d > 0)
-    ok = ok and np.array_equal(ys[-1], ws.y)
-    if code == SUCCESS:
-        ok = ok and t_final == t1
-    elif code == TERMINATED:
-        e = ws.info_i[_dopri.INFO_EVENT]
-        ok = ok and e >= 0 and t_events[e].size > 0 \
-            and t_events[e][-1] == t_final
+        # Copy out of ws: the slot goes back to the pool on return.  ts is
+        # the kernel's own new array (a view of its buffer): t as is.
+        t = ts
+        sgn = 1.0 if t1 > t0 else -1.0
+        if n_events:
+            ok, y, T, Y = _transpose_checked_events(
+                ts, ys, ws.y, t0, t_final, sgn, ws.ev_count, ws.t_ev,
+                ws.y_ev)
+            if n_events == 1:
+                t_events, y_events = [T], [Y]
+            else:
+                # Event e's records are rows start:stop of T and Y.
+                t_events, y_events, start = [], [], 0
+                for count in ws.ev_count.tolist():
+                    stop = start + (count if count < capacity else capacity)
+                    t_events.append(T[start:stop])
+                    y_events.append(Y[start:stop])
+                    start = stop
+        else:
+            ok, y = _transpose_checked(ts, ys, ws.y, t0, t_final, sgn)
+            t_events, y_events = [], []
+        # The rest of what the kernel promises, on scalars.
+        if code == SUCCESS:
+            ok = ok and t_final == t1
+        elif code == TERMINATED:
+            e = int(ws.info_i[_dopri.INFO_EVENT])
+            ok = (ok and 0 <= e < n_events and t_events[e].size > 0
+                  and t_events[e][-1] == t_final)
+    finally:
+        free.append(slot)
     if not ok:
         raise RuntimeError("granflow_fast.integrate: internal error, the "
                            "kernel returned an inconsistent trajectory")
+    # ts, ys and Qs are views of the kernel's (larger) buffers: compact
+    # copies for the interpolant, independent of t and y.
+    sol = OdeSolution(ts.copy(), ys.copy(), Qs.copy()) if dense_output \
+        else None
+    return _result(t, y, sol, t_events, y_events, has_events, nfev, n_steps,
+                   code)
 
 
-def _result(ts, ys, Qs, t_events, y_events, has_events, dense_output, nfev,
-            n_steps, code):
+def _as_state(y0):
+    # The general path for y0: any array_like, checked and converted.
+    y0 = np.asarray(y0)
+    if np.iscomplexobj(y0):
+        raise ValueError("`y0` must be real: complex states are not "
+                         "supported")
+    if y0.ndim != 1:
+        raise ValueError(f"`y0` must be 1-D, got shape {y0.shape}")
+    if y0.size == 0:
+        raise ValueError("`y0` must have at least one component")
+    try:
+        return np.ascontiguousarray(y0, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError("`y0` must be an array of real numbers") from exc
+
+
+def _diagnose(exc, fun, events, t0, y0, args):
+    # The kernel raised exc.  fun and the events are not probed before every
+    # call (that cost ~2 us per call): here, after a failure, each is called
+    # on its own at (t0, y0), as the first thing a solve does, so that the
+    # error names the culprit and the shapes.  Raises that error, or returns
+    # (the caller re-raises exc) if exc is the user's own exception or fun
+    # went wrong only later in the solve.
+    # (numba raises TypingError, or a plain TypeError for a wrong number of
+    # arguments.)
+    shape_error = isinstance(exc, ValueError)
+    if shape_error and str(exc) != _dopri.RHS_SHAPE_ERROR:
+        return
+    n = y0.size
+    try:
+        value = fun(t0, y0.copy(), *args)
+    except (NumbaError, TypeError) as exc2:
+        raise _compile_error("fun", exc2) from exc2
+    if np.shape(value) != (n,):
+        raise ValueError(f"fun must return an array of shape ({n},) like y0; "
+                         f"it returned shape {np.shape(value)}") from exc
+    if shape_error:
+        return
+    for i, event in enumerate(events):
+        try:
+            g = event(t0, y0.copy(), *args)
+        except (NumbaError, TypeError) as exc2:
+            raise _compile_error(f"event {i}", exc2) from exc2
+        if np.ndim(g) != 0 or np.iscomplexobj(g):
+            raise ValueError(f"event {i} must return a real scalar, got "
+                             f"{g!r}") from exc
+    if isinstance(exc, NumbaError):
+        raise _compile_error("fun or an event", exc) from exc
+
+
+def _result(t, y, sol, t_events, y_events, has_events, nfev, n_steps, code):
     return OdeResult(
-        t=ts, y=np.ascontiguousarray(ys.T),
-        sol=OdeSolution(ts, ys, Qs) if dense_output else None,
+        t=t, y=y, sol=sol,
         t_events=t_events if has_events else None,
         y_events=y_events if has_events else None,
         nfev=int(nfev), njev=0, nlu=0,
