@@ -27,44 +27,15 @@ def plot_deadzone(result, path, R_below=0.96):
     the half-width a, the limiting characteristic at depth ``Λ a`` and the dead zone below it.
     """
     fig, (ax2, ax3) = plt.subplots(1, 2, figsize=(11, 4.5))
-    lo = api.characteristic_curve(R_below, x_stop=3.0)
-    ax2.plot(lo[:, 0], lo[:, 1], "k--", label=f"R = {R_below:g} (no steady flow)")
+    curves = [(R_below, api.characteristic_curve(R_below, x_stop=3.0))]
     if result.success:
-        hi = api.characteristic_curve(result.R)
-        ax2.plot(hi[:, 0], hi[:, 1], "k-", label=f"R = {result.R:g}")
-        ax2.plot([hi[-1, 0]], [hi[-1, 1]], "ko", ms=4)
-    ax2.set_xlabel("X = x / h")
-    ax2.set_ylabel("Y = y / h (depth)")
-    ax2.invert_yaxis()
-    ax2.set_title("Fig. 2: characteristics, constant friction")
-    ax2.legend(loc="lower left")
-
-    ax3.set_title(f"Fig. 3: dead zone, R = {result.R:g}")
-    if result.success:
-        lam = result.Lambda
-        x = lam * hi[:, 0]
-        y = lam * hi[:, 1]
-        xs = np.concatenate([-x[::-1], x])
-        ys = np.concatenate([y[::-1], y])
-        depth = max(1.6 * lam, 0.1)
-        ax3.fill_between(xs, ys, depth, color="0.8", label="dead zone")
-        ax3.plot(xs, ys, "k-", lw=1.2)
-        yt = result.wall_tangency_depth_over_a
-        for side in (-1, 1):
-            ax3.plot([side, side], [0, depth], "k-", lw=2.5)
-            ax3.plot([side, side], [0, yt], color="tab:red", lw=3)
-        ax3.plot([], [], color="tab:red", lw=3,
-                 label=f"wall above the dead zone: y < Λa(1-1/R) = {yt:.4g} a")
-        ax3.axhline(0.0, color="k", lw=0.8)
-        ax3.set_ylim(depth, -0.05 * depth)
-        ax3.set_xlim(-1.1, 1.1)
-        ax3.legend(loc="lower center", fontsize=8)
-        ax3.text(0, lam, f"  Λ = {lam:.5g}", va="bottom")
+        curves.append((result.R, api.characteristic_curve(result.R)))
+        _draw_deadzone_section(ax3, result, curves[-1][1])
     else:
         ax3.text(0.5, 0.5, result.message, ha="center", va="center", wrap=True,
                  transform=ax3.transAxes)
-    ax3.set_xlabel("x / a")
-    ax3.set_ylabel("y / a (depth)")
+        ax3.set_title(f"Fig. 3: dead zone, R = {result.R:g}")
+    _draw_characteristics(ax2, curves)
     _save(fig, path)
 
 
@@ -178,6 +149,11 @@ def plot_characteristics(curves, path):
         down: no steady flow), ``R > 1`` solid with a dot at the wall tangency.
     """
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    _draw_characteristics(ax, curves)
+    _save(fig, path)
+
+
+def _draw_characteristics(ax, curves):
     for R, pts in curves:
         if R < 1.0:
             ax.plot(pts[:, 0], pts[:, 1], "k--", label=f"R = {R:g}: bends down, no steady flow")
@@ -190,7 +166,6 @@ def plot_characteristics(curves, path):
     ax.invert_yaxis()
     ax.set_title("Fig. 2: characteristics, constant friction, R = tanθ / μ")
     ax.legend(loc="center left", fontsize=8)
-    _save(fig, path)
 
 
 def plot_deadzone_section(result, curve, path):
@@ -199,13 +174,18 @@ def plot_deadzone_section(result, curve, path):
     ``result`` is a :class:`DeadZoneResult` (``R > 1``), ``curve`` the ``(X, Y, α)`` points of
     its limiting characteristic (:func:`api.characteristic_curve`), in units of h = Λ a.
     """
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    _draw_deadzone_section(ax, result, curve)
+    _save(fig, path)
+
+
+def _draw_deadzone_section(ax, result, curve):
     lam = result.Lambda
     x = lam * curve[:, 0]
     y = lam * curve[:, 1]
     xs = np.concatenate([-x[::-1], x])
     ys = np.concatenate([y[::-1], y])
     depth = 1.6 * lam
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
     ax.fill_between(xs, ys, depth, color="0.8", label="dead zone (w = 0)")
     ax.plot(xs, ys, "k-", lw=1.2, label=f"characteristic tangent to the walls, depth Λa, Λ = {lam:.4f}")
     yt = result.wall_tangency_depth_over_a
@@ -221,7 +201,6 @@ def plot_deadzone_section(result, curve, path):
     ax.set_ylabel("y / a (depth)")
     ax.set_title(f"Fig. 3: dead zone, constant friction, R = {result.R:g}")
     ax.legend(loc="lower center", fontsize=8)
-    _save(fig, path)
 
 
 def plot_bagnold_depth(tan_theta, h_over_a, path, *, mu_s, mu_2, mark=None):
