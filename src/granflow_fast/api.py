@@ -15,6 +15,7 @@ from ._validate import check_number, check_rtol
 from .physics import characteristics as ch
 from .integrate.sampling import sample_trajectory
 from .physics import constant_friction as cf
+from .physics.scalars import noslip_scalars, rough_scalars
 from .rheology import CustomLaw, JopLaw, Law
 
 #: Default relative tolerance of the physics solves: every scalar is then within
@@ -226,14 +227,11 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
             H_star=H, psi_star=nan, B_max_at_H_star=Bm, h_bagnold=nan, h_bagnold_over_a=nan,
             L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=int(nfev),
             **common)
-    hb_over_a = 1.0 / xi_s
-    h_b = a * hb_over_a
+    h_b, hb_over_a, L_theta, v_max, q, q_paper = noslip_scalars(
+        theta_deg, H, xi_s, ell, area, law.I_ref, a, d, g)
     mu0 = float(K.mu_surface(p))
     slope = -math.sqrt((mu0 / tan_theta) ** 2 - 1.0) if math.isfinite(mu0) else -math.inf
-    C = law.I_ref / d * math.sqrt(g * math.cos(math.radians(theta_deg)) / H)
-    v_max = 2.0 / 3.0 * C * h_b**1.5
-    q_paper = C * L_theta * h_b**2.5 / 7.0
-    q = q_paper * 2.0 * area / (xi_s * L_theta)
+    C = law.I_ref / d * math.sqrt(g * math.cos(math.radians(theta_deg)) / H)  # profile
     if wall == "rough":
         return _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common,
                             dict(H_star=H, psi_star=-0.5 * math.log(H), B_max_at_H_star=Bm,
@@ -386,12 +384,9 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
         return res.ChannelResult(status=res.FAILED, message=msg, v_max=nan, q=nan, nfev=int(nfev),
                                  n_outer_steps=int(n_outer), n_shootings=int(n_shoot),
                                  **bagnold, **common)
-    C0 = law.I_ref / d * math.sqrt(g * math.cos(math.radians(common["theta_deg"])))
-    h_b = a * math.exp(z_B)
-    h_max = a * math.exp(z_max)
-    w_wall = C0 * a**1.5 * W_max
-    v_max = w_wall + C0 * v0 * 2.0 / 3.0 * h_b**1.5
-    q = C0 * a**2.5 * (2.0 / 7.0 * a_B * v0 * math.exp(3.5 * z_B) + Q_max)
+    h_b, h_max, w_wall, v_max, q = rough_scalars(
+        common["theta_deg"], v0, z_B, a_B, z_max, W_max, Q_max, law.I_ref, a, d, g)
+    C0 = law.I_ref / d * math.sqrt(g * math.cos(math.radians(common["theta_deg"])))  # profiles
     R = tan_theta / law.tan_range[0] if law.tan_range[0] > 0 else math.inf
     extra = {}
     if profiles:

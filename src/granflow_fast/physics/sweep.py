@@ -25,6 +25,7 @@ from ..rheology import builtin_mu_surface
 from . import characteristics as ch
 from . import matching as mz
 from ._native import NativeFunction, fetch_add
+from .scalars import noslip_scalars, rough_scalars
 
 # Status of a point (the public table is granflow_fast.sweep.STATUS)
 ST_OK = 0
@@ -109,7 +110,6 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
         io[I_KSTATUS] = st
         fo[F_H] = H
         return
-    L_theta = ell / xi_s
     chord = math.hypot(xi_s, 1.0)
     if not ell >= chord * (1.0 - 1e3 * rtol_ns):
         io[I_STATUS] = ST_FAILED
@@ -117,15 +117,13 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
         fo[F_H] = H
         fo[F_BM] = Bm
         return
-    hb_over_a = 1.0 / xi_s
-    h_b = a * hb_over_a
+    h_b, hb_over_a, L_theta, v_max, q, q_paper = noslip_scalars(
+        theta_deg, H, xi_s, ell, area, I0, a, d, g)
     mu0 = builtin_mu_surface(p)
     if math.isfinite(mu0):
         slope = -math.sqrt((mu0 / tan_theta) ** 2 - 1.0)
     else:
         slope = -math.inf
-    C = I0 / d * math.sqrt(g * math.cos(math.radians(theta_deg)) / H)
-    q_paper = C * L_theta * h_b**2.5 / 7.0
     fo[F_H] = H
     fo[F_PSI] = -0.5 * math.log(H)
     fo[F_BM] = Bm
@@ -135,8 +133,8 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     fo[F_SLOPE] = slope
     fo[F_QP] = q_paper
     if not rough:
-        fo[F_VMAX] = 2.0 / 3.0 * C * h_b**1.5
-        fo[F_Q] = q_paper * 2.0 * area / (xi_s * L_theta)
+        fo[F_VMAX] = v_max
+        fo[F_Q] = q
         io[I_STATUS] = ST_OK
         return
     out = _call_rough(addr_rough, (tan_theta, p, rtol, False))
@@ -154,12 +152,10 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
         io[I_STATUS] = ST_FAILED
         io[I_KSTATUS] = st
         return
-    C0 = I0 / d * math.sqrt(g * math.cos(math.radians(theta_deg)))
-    h_b = a * math.exp(z_B)
-    h_max = a * math.exp(z_max)
-    w_wall = C0 * a**1.5 * W_max
-    fo[F_VMAX] = w_wall + C0 * v0 * 2.0 / 3.0 * h_b**1.5
-    fo[F_Q] = C0 * a**2.5 * (2.0 / 7.0 * a_B * v0 * math.exp(3.5 * z_B) + Q_max)
+    h_b, h_max, w_wall, v_max, q = rough_scalars(theta_deg, v0, z_B, a_B, z_max, W_max,
+                                                 Q_max, I0, a, d, g)
+    fo[F_VMAX] = v_max
+    fo[F_Q] = q
     fo[F_HMAX] = h_max
     fo[F_HMAXA] = h_max / a
     fo[F_WW] = w_wall
