@@ -1,7 +1,10 @@
 """Event location: roots, direction, terminal counts, ordering, close roots."""
 
+import math
+
 import numpy as np
 import pytest
+from numba import njit
 from scipy.integrate import solve_ivp as scipy_solve_ivp
 
 import _problems as P
@@ -216,3 +219,64 @@ def test_record_capacity_overflow_is_hidden_by_the_api(monkeypatch):
     assert res.code == 0
     np.testing.assert_allclose(res.t_events[0],
                                np.pi * (np.arange(7) + 0.5), atol=1e-7)
+
+
+# Event screening (solve_ivp's default): a step is sampled at its n_sub + 1
+# points only where the values at its start, midpoint and end do not rule out
+# a crossing.
+
+@njit(cache=True)
+def two_roots_early(t, y):
+    """Roots at 2.4 and 2.6: g(0), g(5), g(10) all positive, no sign change
+    among the screen's three samples."""
+    return (t - 2.4) * (t - 2.6)
+
+
+def test_screen_refines_a_step_whose_samples_show_no_sign_change():
+    res = solve_ivp(P.constant, (0.0, 10.0), [0.0], first_step=10.0,
+                    events=two_roots_early)
+    assert res.n_steps == 1
+    np.testing.assert_allclose(res.t_events[0], [2.4, 2.6], rtol=0,
+                               atol=4 * EPS * 10)
+
+
+@pytest.mark.parametrize("rtol", [1e-3, 1e-6, 1e-10])
+def test_screen_finds_what_full_sampling_finds(rtol):
+    # Same roots, bit for bit, on a problem with many events per solve: the
+    # screen only skips sampling, it never changes a located root.
+    kw = dict(args=(1.0,), rtol=rtol, atol=rtol, events=OSC_EVENTS)
+    on = solve_ivp(P.oscillator, (0.0, 30.0), [1.0, 0.0], **kw)
+    off = solve_ivp(P.oscillator, (0.0, 30.0), [1.0, 0.0],
+                    screen_events=False, **kw)
+    for a, b in zip(on.t_events, off.t_events):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(on.t, off.t)
+    assert on.t_events[0].size == 10
+
+
+def test_screen_never_clears_a_quadratic_that_reaches_zero():
+    # The bound behind SCREEN_MARGIN: a g quadratic along the step stays
+    # within spread/16 of its smallest sample at 0, 1/2, 1.  Random
+    # quadratics: whenever the screen clears a step, g has one strict sign
+    # on a fine grid of the whole step.
+    rng = np.random.default_rng(7)
+    theta = np.linspace(0.0, 1.0, 4001)
+    cleared = 0
+    for _ in range(20000):
+        c0, c1, c2 = rng.normal(size=3) * np.array([1.0, 3.0, 3.0])
+        g = c0 + c1 * theta + c2 * theta ** 2
+        if _dopri._screen_clear(g[0], g[2000], g[-1]):
+            cleared += 1
+            assert g.min() > 0 or g.max() < 0
+            # ... and by a margin: 15/16 of the smallest sample remains.
+            nearest = min(abs(g[0]), abs(g[2000]), abs(g[-1]))
+            assert np.abs(g).min() >= nearest - (nearest / 16) * (1 + 1e-12)
+    assert cleared > 500
+
+
+def test_screen_does_not_clear_nan_or_zero():
+    assert not _dopri._screen_clear(math.nan, 1.0, 1.0)
+    assert not _dopri._screen_clear(1.0, 1.0, math.nan)
+    assert not _dopri._screen_clear(0.0, 1.0, 1.0)
+    assert not _dopri._screen_clear(1.0, -1.0, 1.0)
+    assert _dopri._screen_clear(-5.0, -5.1, -5.2)

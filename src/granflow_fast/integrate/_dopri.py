@@ -89,6 +89,16 @@ CACHE_CLOSURES = False
 # First allocation of the trajectory in integrate_dense, in steps; it grows by
 # doubling.
 DENSE_INITIAL_CAPACITY = 64
+# Event screening (``screen=True``): a step is sampled at its n_sub + 1 points
+# only if the event values at its start, midpoint and end do not rule out a
+# crossing, i.e. unless all three have one strict sign and the smallest |g|
+# exceeds SCREEN_MARGIN times their spread (max - min, plus the second
+# difference |g0 - 2 g_mid + g1|).  A g that is quadratic along the step
+# stays within spread/16 of the smallest sample (worst case: vertex at a
+# quarter of the step), so margin 1 refines 16 times earlier than such a g
+# could reach 0; it is a heuristic for g with more structure in one step,
+# as sub-sampling itself is.
+SCREEN_MARGIN = 1.0
 
 # Raised (ValueError) by the kernels when fun(t, y, *args) (inplace=False)
 # returns a result whose length is not len(y).
@@ -114,6 +124,9 @@ INFO_NREJECT = 3    # info_i: number of rejected trial steps
 INFO_EVENT = 4      # info_i: index of the terminal event that stopped, or -1
 
 _N_STAGES_FSAL = A.shape[0] + 1
+# Weights of the stages in the dense output at the midpoint of a step:
+# y(t_old + h/2) = y_old + h * K.T @ P_MID (P @ [1/2, 1/4, 1/8, 1/16]).
+P_MID = P @ (0.5 ** np.arange(1, 5))
 
 Workspace = namedtuple("Workspace", [
     "K",         # (7, n) stages; row 6 is f(t + h, y_new) (FSAL)
@@ -127,6 +140,7 @@ Workspace = namedtuple("Workspace", [
     "Q",         # (n, 4) dense-output coefficients of the last step
     "g_left",    # (n_events,) event values, left end of a sub-interval
     "g_right",   # (n_events,) event values, right end
+    "g_mid",     # (n_events,) event values at the midpoint (screening)
     "cand_t",    # (n_events,) roots found in one sub-interval, time-ordered
     "cand_e",    # (n_events,) int64, the events they belong to
     "ev_count",  # (n_events,) int64 occurrences of each event
@@ -137,7 +151,7 @@ Workspace = namedtuple("Workspace", [
 ])
 
 Solver = namedtuple("Solver", ["workspace", "integrate", "integrate_dense",
-                               "dense_eval"])
+                               "dense_eval", "integrate_flat"])
 
 
 # ---------------------------------------------------------------------------
@@ -182,6 +196,36 @@ def _dense_coefficients(K, Q):
             for j in range(_N_STAGES_FSAL):
                 acc += K[j, i] * P[j, k]
             Q[i, k] = acc
+
+
+@njit(cache=True)
+def _dense_midpoint(K, y_old, h, out):
+    # dense_eval at t_old + h/2 straight from the stages (7 n products
+    # instead of the 28 n of Q): out = y_old + h * K.T @ P_MID.
+    for i in range(y_old.shape[0]):
+        acc = 0.0
+        for j in range(_N_STAGES_FSAL):
+            acc += K[j, i] * P_MID[j]
+        out[i] = y_old[i] + h * acc
+
+
+@njit(cache=True)
+def _screen_clear(g0, gm, g1):
+    # True if the event values at the start, midpoint and end of a step rule
+    # out a crossing in it (see SCREEN_MARGIN); False for NaN, a zero or a
+    # sign change among them.
+    if not (g0 == g0 and gm == gm and g1 == g1):
+        return False
+    lo = min(g0, min(gm, g1))
+    hi = max(g0, max(gm, g1))
+    if lo > 0.0:
+        nearest = lo
+    elif hi < 0.0:
+        nearest = -hi
+    else:
+        return False
+    spread = (hi - lo) + abs(g0 - 2.0 * gm + g1)
+    return nearest > SCREEN_MARGIN * spread
 
 
 @njit(cache=True)
@@ -280,12 +324,146 @@ def _allocate_workspace(n, n_events, ev_capacity):
         np.zeros(n), np.zeros(n),
         np.zeros((n, 4)),
         np.zeros(n_events), np.zeros(n_events), np.zeros(n_events),
+        np.zeros(n_events),
         np.zeros(n_events, dtype=np.int64),
         np.zeros(n_events, dtype=np.int64),
         np.full((n_events, ev_capacity), np.nan),
         np.full((n_events, ev_capacity, n), np.nan),
         np.zeros(4), np.zeros(5, dtype=np.int64),
     )
+
+
+@njit(cache=True)
+def flat_sizes(n, n_events, ev_capacity):
+    """Lengths ``(n_float, n_int)`` of the two buffers of a flat workspace.
+
+    See :func:`flat_views`.
+    """
+    n_float = ((_N_STAGES_FSAL + 7 + 4 + 1) * n + 5 * n_events
+               + n_events * ev_capacity * (n + 1) + 4)
+    n_int = 3 * n_events + 5
+    return n_float, n_int
+
+
+@njit(cache=True)
+def flat_views(fbuf, ibuf, n, n_events, ev_capacity):
+    """A :data:`Workspace` and the event settings as views of two buffers.
+
+    One float64 and one int64 array cost far less to pass from Python than
+    the 18 arrays of a ``Workspace`` (numba unboxes each argument array on
+    every call: ~0.1 us each, ~2.5 us for the namedtuple, measured).
+
+    Parameters
+    ----------
+    fbuf : ndarray, shape (n_float,), float64
+    ibuf : ndarray, shape (n_int,), int64
+        Of the lengths :func:`flat_sizes` gives.
+    n, n_events, ev_capacity : int
+
+    Returns
+    -------
+    ws : Workspace
+    atol : ndarray, shape (n,)
+    direction : ndarray, shape (n_events,)
+    terminal : ndarray, shape (n_events,), int64
+        Views of ``fbuf`` and ``ibuf``, in the argument layout of
+        ``integrate``.
+    """
+    n_float, n_int = flat_sizes(n, n_events, ev_capacity)
+    if fbuf.shape[0] != n_float or ibuf.shape[0] != n_int:
+        raise ValueError("flat workspace buffers have the wrong length")
+    o = 0
+    K = fbuf[o:o + _N_STAGES_FSAL * n].reshape((_N_STAGES_FSAL, n))
+    o += _N_STAGES_FSAL * n
+    y = fbuf[o:o + n]
+    y_new = fbuf[o + n:o + 2 * n]
+    f = fbuf[o + 2 * n:o + 3 * n]
+    f_new = fbuf[o + 3 * n:o + 4 * n]
+    scratch = fbuf[o + 4 * n:o + 5 * n]
+    error = fbuf[o + 5 * n:o + 6 * n]
+    y_dense = fbuf[o + 6 * n:o + 7 * n]
+    atol = fbuf[o + 7 * n:o + 8 * n]
+    o += 8 * n
+    Q = fbuf[o:o + 4 * n].reshape((n, 4))
+    o += 4 * n
+    ne = n_events
+    g_left = fbuf[o:o + ne]
+    g_right = fbuf[o + ne:o + 2 * ne]
+    g_mid = fbuf[o + 2 * ne:o + 3 * ne]
+    cand_t = fbuf[o + 3 * ne:o + 4 * ne]
+    direction = fbuf[o + 4 * ne:o + 5 * ne]
+    o += 5 * ne
+    t_ev = fbuf[o:o + ne * ev_capacity].reshape((ne, ev_capacity))
+    o += ne * ev_capacity
+    y_ev = fbuf[o:o + ne * ev_capacity * n].reshape((ne, ev_capacity, n))
+    o += ne * ev_capacity * n
+    info_f = fbuf[o:o + 4]
+    cand_e = ibuf[0:ne]
+    ev_count = ibuf[ne:2 * ne]
+    terminal = ibuf[2 * ne:3 * ne]
+    info_i = ibuf[3 * ne:3 * ne + 5]
+    ws = Workspace(K, y, y_new, f, f_new, scratch, error, y_dense, Q, g_left,
+                   g_right, g_mid, cand_t, cand_e, ev_count, t_ev, y_ev,
+                   info_f, info_i)
+    return ws, atol, direction, terminal
+
+
+@njit(cache=True)
+def _pack(t0, t_bound, status, t_final, ts, ys, Qs, m, dense, ws):
+    # integrate_flat's output: one new array holding, in this order, t (m+1),
+    # y (m+1, n) row by row, the event records of all events one event after
+    # the other, times (total,) then states (total, n), and, if dense, the
+    # dense-output coefficients (m, n, 4).  Also checks what the driver
+    # promises (t0 first, t_final last, t strictly monotone, the last state
+    # is ws.y, t_final is t_bound on SUCCESS and the last record of the
+    # stopping event on TERMINATED).  Returns (ok, total, out).
+    n = ys.shape[1]
+    m1 = m + 1
+    n_events, capacity = ws.t_ev.shape
+    total = 0
+    for e in range(n_events):
+        total += min(ws.ev_count[e], capacity)
+    size = m1 * (n + 1) + total * (n + 1)
+    if dense:
+        size += 4 * m * n
+    out = np.empty(size)
+    sgn = 1.0 if t_bound > t0 else -1.0
+    ok = ts[0] == t0 and ts[m] == t_final
+    for i in range(m1):
+        out[i] = ts[i]
+        if i < m and not sgn * (ts[i + 1] - ts[i]) > 0.0:
+            ok = False
+    o = m1
+    for i in range(m1):
+        for j in range(n):
+            out[o] = ys[i, j]
+            o += 1
+    for j in range(n):
+        if not ys[m, j] == ws.y[j]:   # NaN fails
+            ok = False
+    o_y = o + total
+    for e in range(n_events):
+        for i in range(min(ws.ev_count[e], capacity)):
+            out[o] = ws.t_ev[e, i]
+            o += 1
+            for j in range(n):
+                out[o_y] = ws.y_ev[e, i, j]
+                o_y += 1
+    if dense:
+        for i in range(m):
+            for j in range(n):
+                for k in range(4):
+                    out[o_y] = Qs[i, j, k]
+                    o_y += 1
+    if status == SUCCESS:
+        ok = ok and t_final == t_bound
+    elif status == TERMINATED:
+        e = ws.info_i[INFO_EVENT]
+        ok = ok and 0 <= e < n_events
+        if ok:
+            count = min(ws.ev_count[e], capacity)
+            ok = count > 0 and ws.t_ev[e, count - 1] == t_final
+    return ok, total, out
 
 
 @njit(cache=True)
@@ -311,17 +489,20 @@ def _check_inputs(y0, atol, direction, terminal, n_sub, n_events, K, y, Q,
 
 
 @njit(cache=True)
-def _grow(ts, ys, Qs):
-    # Doubling keeps the copying amortised O(1) per step.
-    cap = 2 * Qs.shape[0]
+def _grow(ts, ys, Qs, store_q):
+    # Doubling keeps the copying amortised O(1) per step.  Qs (m, n, 4) is
+    # grown only if store_q (else it is a placeholder, returned as is).
+    cap = 2 * (ts.shape[0] - 1)
     n = ys.shape[1]
     ts2 = np.empty(cap + 1)
     ys2 = np.empty((cap + 1, n))
-    Qs2 = np.empty((cap, n, 4))
     for i in range(ts.shape[0]):
         ts2[i] = ts[i]
         for j in range(n):
             ys2[i, j] = ys[i, j]
+    if not store_q:
+        return ts2, ys2, Qs
+    Qs2 = np.empty((cap, n, 4))
     for i in range(Qs.shape[0]):
         for j in range(n):
             for k in range(4):
@@ -731,10 +912,14 @@ def make_solver(fun, events=(), inplace=False):
 
     @njit(cache=CACHE_CLOSURES, inline="always")
     def run(t0, t_bound, y0, args, rtol, atol, first_step, max_step,
-            max_steps, direction, terminal, n_sub, ws, store, ts, ys_out, Qs):
-        # The driver of integrate (store=False) and integrate_dense
-        # (store=True; ts, ys_out, Qs are then the trajectory, grown by
-        # doubling).  Returns (status, t, nfev, n_steps, ts, ys_out, Qs, m).
+            max_steps, direction, terminal, n_sub, screen, ws, store,
+            store_q, ts, ys_out, Qs):
+        # The driver of integrate (store=False), integrate_dense and
+        # integrate_flat (store=True: ts, ys_out and, if store_q, Qs are the
+        # trajectory, grown by doubling; without store_q, Qs is a placeholder
+        # and is not written).  screen: events are screened at the midpoint
+        # first (see SCREEN_MARGIN).  Returns (status, t, nfev, n_steps, ts,
+        # ys_out, Qs, m).
         #
         # The step and its controller are written out here rather than
         # called: an array passed to, or sliced in, a jitted function with
@@ -755,6 +940,7 @@ def make_solver(fun, events=(), inplace=False):
         Q = ws.Q
         g_l = ws.g_left
         g_r = ws.g_right
+        g_m = ws.g_mid
         info_f = ws.info_f
         _check_inputs(y0, atol, direction, terminal, n_sub, n_ev, K, y, Q,
                       ws.ev_count, ws.t_ev, ws.y_ev)
@@ -869,16 +1055,30 @@ def make_solver(fun, events=(), inplace=False):
             info_f[INFO_H_LAST] = h
             info_f[INFO_T_OLD] = t
 
-            if store and m == Qs.shape[0]:
-                ts, ys_out, Qs = _grow(ts, ys_out, Qs)
+            if store and m == ts.shape[0] - 1:
+                ts, ys_out, Qs = _grow(ts, ys_out, Qs, store_q)
             # Events: sample them at n_sub + 1 points of the step (the ends
             # reuse the neighbouring steps' values) and hand a sub-interval
-            # to handle_crossings only if some event crosses in it.  Q is
-            # computed only when needed.
+            # to handle_crossings only if some event crosses in it.  With
+            # screen, only the midpoint and the end are evaluated first, and
+            # the n_sub + 1 points only if those values do not rule out a
+            # crossing.  Q is computed only when needed.
             have_q = False
             stopped = False
             t_stop = t_new
-            if n_ev > 0:
+            sample = n_ev > 0
+            if sample and screen:
+                _dense_midpoint(K, y, h, yd)
+                eval_all(t + 0.5 * h, yd, args, g_m, 0)
+                eval_all(t_new, y_new, args, g_r, 0)
+                sample = False
+                for e in range(n_ev):
+                    if not _screen_clear(g_l[e], g_m[e], g_r[e]):
+                        sample = True
+                if not sample:
+                    for e in range(n_ev):
+                        g_l[e] = g_r[e]
+            if sample:
                 t_l = t
                 for j in range(1, n_sub + 1):
                     if j == n_sub:
@@ -909,11 +1109,12 @@ def make_solver(fun, events=(), inplace=False):
                     for e in range(n_ev):
                         g_l[e] = g_r[e]
                     t_l = t_r
-            if store and not have_q:
+            if store_q and not have_q:
                 _dense_coefficients(K, Q)
             if stopped:
                 if store:
-                    _store_truncated_segment(t, h, t_stop, Q, Qs[m])
+                    if store_q:
+                        _store_truncated_segment(t, h, t_stop, Q, Qs[m])
                     ts[m + 1] = t_stop
                     for i in range(n):
                         ys_out[m + 1, i] = yd[i]
@@ -927,8 +1128,10 @@ def make_solver(fun, events=(), inplace=False):
                 ts[m + 1] = t_new
                 for i in range(n):
                     ys_out[m + 1, i] = y_new[i]
-                    for k in range(4):
-                        Qs[m, i, k] = Q[i, k]
+                if store_q:
+                    for i in range(n):
+                        for k in range(4):
+                            Qs[m, i, k] = Q[i, k]
                 m += 1
             for i in range(n):
                 y[i] = y_new[i]
@@ -950,8 +1153,8 @@ def make_solver(fun, events=(), inplace=False):
         # arrays (same types), so integrate allocates nothing.
         status, t, nfev, n_steps, _, _, _, _ = run(
             t0, t_bound, y0, args, rtol, atol, first_step, max_step,
-            max_steps, direction, terminal, n_sub, ws, False, ws.info_f,
-            ws.K, ws.y_ev)
+            max_steps, direction, terminal, n_sub, False, ws, False, False,
+            ws.info_f, ws.K, ws.y_ev)
         return status, t, nfev, n_steps
 
     @njit(cache=CACHE_CLOSURES)
@@ -961,8 +1164,32 @@ def make_solver(fun, events=(), inplace=False):
         cap = DENSE_INITIAL_CAPACITY
         status, t, nfev, n_steps, ts, ys, Qs, m = run(
             t0, t_bound, y0, args, rtol, atol, first_step, max_step,
-            max_steps, direction, terminal, n_sub, ws, True,
+            max_steps, direction, terminal, n_sub, False, ws, True, True,
             np.empty(cap + 1), np.empty((cap + 1, n)), np.empty((cap, n, 4)))
         return status, t, nfev, n_steps, ts[:m + 1], ys[:m + 1], Qs[:m]
 
-    return Solver(workspace, integrate, integrate_dense, dense_eval)
+    @njit(cache=CACHE_CLOSURES)
+    def integrate_flat(t0, t_bound, y0, args, rtol, first_step, max_step,
+                       max_steps, n_sub, screen, dense, fbuf, ibuf,
+                       ev_capacity):
+        n = y0.shape[0]
+        if not _all_finite(y0):
+            # Before fun sees it; the only NON_FINITE with nfev == 0.
+            return NON_FINITE, t0, 0, 0, 0, 0, True, np.empty(0)
+        ws, atol, direction, terminal = flat_views(fbuf, ibuf, n, n_ev,
+                                                   ev_capacity)
+        cap = DENSE_INITIAL_CAPACITY
+        if dense:
+            Qs0 = np.empty((cap, n, 4))
+        else:
+            Qs0 = ws.y_ev   # placeholder of the same type, not written
+        status, t, nfev, n_steps, ts, ys, Qs, m = run(
+            t0, t_bound, y0, args, rtol, atol, first_step, max_step,
+            max_steps, direction, terminal, n_sub, screen, ws, True, dense,
+            np.empty(cap + 1), np.empty((cap + 1, n)), Qs0)
+        ok, total, out = _pack(t0, t_bound, status, t, ts, ys, Qs, m, dense,
+                               ws)
+        return status, t, nfev, n_steps, m, total, ok, out
+
+    return Solver(workspace, integrate, integrate_dense, dense_eval,
+                  integrate_flat)

@@ -60,6 +60,7 @@ _SOLVERS = {}
 # calls in progress at once.
 _POOLS = {}
 _FLOAT64 = np.dtype(np.float64)
+Y0_NOT_FINITE = "`y0` must be finite (no NaN or inf)"
 _ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*m")
 
 
@@ -181,36 +182,42 @@ def _solver_for(fun, events):
 
 
 class _Slot:
-    """A workspace and the kernel's array arguments, owned by one call."""
+    """A flat workspace (two buffers) and views of its settings, owned by one
+    call at a time."""
 
-    __slots__ = ("ws", "atol", "direction", "terminal", "atol_value",
-                 "event_attrs")
+    __slots__ = ("fbuf", "ibuf", "capacity", "atol", "direction", "terminal",
+                 "ev_count", "info_i", "atol_value", "event_attrs")
 
     def __init__(self, n, n_events, capacity):
-        self.ws = _dopri._allocate_workspace(n, n_events, capacity)
-        self.atol = np.empty(n)
-        self.direction = np.empty(n_events)
-        self.terminal = np.empty(n_events, dtype=np.int64)
+        n_float, n_int = _dopri.flat_sizes(n, n_events, capacity)
+        self.fbuf = np.zeros(n_float)
+        self.ibuf = np.zeros(n_int, dtype=np.int64)
+        self.capacity = capacity
+        ws, self.atol, self.direction, self.terminal = _dopri.flat_views(
+            self.fbuf, self.ibuf, n, n_events, capacity)
+        self.ev_count = ws.ev_count
+        self.info_i = ws.info_i
         # What atol and (direction, terminal) hold, so that a call with the
         # same settings as the last one writes nothing.
         self.atol_value = math.nan
         self.event_attrs = None
 
-    def atol_filled(self, value):
-        """``atol`` holding ``value`` in every component."""
-        if value != self.atol_value:
+    def set_atol(self, value, array):
+        """Fill ``atol`` with the float ``value``, or copy ``array``."""
+        if array is not None:
+            self.atol[:] = array
+            self.atol_value = math.nan
+        elif value != self.atol_value:
             self.atol.fill(value)
             self.atol_value = value
-        return self.atol
 
-    def event_arrays(self, direction, terminal):
-        """``direction`` and ``terminal`` holding these lists."""
+    def set_events(self, direction, terminal):
+        """Copy the lists ``direction`` and ``terminal`` in."""
         if (direction, terminal) != self.event_attrs:
             for e in range(len(direction)):
                 self.direction[e] = direction[e]
                 self.terminal[e] = terminal[e]
             self.event_attrs = (direction, terminal)
-        return self.direction, self.terminal
 
 
 @njit(cache=True)
@@ -219,53 +226,6 @@ def _all_positive_finite(x):
         if not 0.0 < x[i] < math.inf:   # also False for NaN
             return False
     return True
-
-
-@njit(cache=True)
-def _transpose_checked(ts, ys, y_final, t0, t_final, sgn):
-    # The kernel's promises about its trajectory, checked in compiled code
-    # (np.diff & co. on tiny arrays cost ~10 us from Python): it starts at
-    # t0, ends at t_final in the state ws.y, and t moves strictly in the
-    # direction sgn.  Returns (ok, y) with y (n, m+1) = ys.T, C-contiguous
-    # (scipy's layout).
-    m1, n = ys.shape
-    ok = ts.shape[0] == m1 and ts[0] == t0 and ts[m1 - 1] == t_final
-    for i in range(m1 - 1):
-        if not sgn * (ts[i + 1] - ts[i]) > 0.0:
-            ok = False
-    for j in range(n):
-        if not ys[m1 - 1, j] == y_final[j]:   # as np.array_equal: NaN fails
-            ok = False
-    y = np.empty((n, m1))
-    for i in range(m1):
-        for j in range(n):
-            y[j, i] = ys[i, j]
-    return ok, y
-
-
-@njit(cache=True)
-def _transpose_checked_events(ts, ys, y_final, t0, t_final, sgn, ev_count,
-                              t_ev, y_ev):
-    # _transpose_checked, and the event records copied out of the
-    # workspace in one go (one copy per event from Python costs ~0.6 us):
-    # the records of all events, event after event, as T (total,) and
-    # Y (total, n).
-    ok, y = _transpose_checked(ts, ys, y_final, t0, t_final, sgn)
-    n_events, capacity = t_ev.shape
-    n = y_ev.shape[2]
-    total = 0
-    for e in range(n_events):
-        total += min(ev_count[e], capacity)
-    T = np.empty(total)
-    Y = np.empty((total, n))
-    k = 0
-    for e in range(n_events):
-        for i in range(min(ev_count[e], capacity)):
-            T[k] = t_ev[e, i]
-            for j in range(n):
-                Y[k, j] = y_ev[e, i, j]
-            k += 1
-    return ok, y, T, Y
 
 
 def _as_float(value, name):
@@ -277,48 +237,82 @@ def _as_float(value, name):
     return out
 
 
-def _is_count(value):
-    # An integer that is not a bool; type() first, since isinstance against
-    # the numbers ABC costs ~0.4 us.
-    return type(value) is int or (not isinstance(value, bool)
-                                  and isinstance(value, numbers.Integral))
+def _as_count(value, name):
+    # An integer that is not a bool (the general path of max_steps, n_sub).
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"`{name}` must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _as_span(t_span):
+    # The general path of t_span: any pair of real numbers.
+    try:
+        t_pair = tuple(t_span)
+    except TypeError as exc:
+        raise ValueError("`t_span` must be a pair (t0, t1)") from exc
+    if len(t_pair) != 2:
+        raise ValueError(f"`t_span` must be a pair (t0, t1), got {t_span!r}")
+    return (_as_float(t_pair[0], "t_span[0]"),
+            _as_float(t_pair[1], "t_span[1]"))
+
+
+def _as_atol(atol, n):
+    # The general path of atol: (value, None) for a scalar, (nan, array of
+    # shape (n,)) otherwise; the caller checks the values.
+    try:
+        atol_arr = np.asarray(atol, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError("`atol` must be a number or an array of shape "
+                         "(n,)") from exc
+    if atol_arr.ndim == 0:
+        return float(atol_arr), None
+    if atol_arr.shape != (n,):
+        raise ValueError(f"`atol` has wrong shape {atol_arr.shape}: "
+                         f"expected a scalar or shape ({n},)")
+    return math.nan, np.ascontiguousarray(atol_arr)
+
+
+def _terminal_count(term):
+    # scipy's prepare_events: terminal is False/None/0 (not terminal), True
+    # (stop at the first occurrence) or a positive integer count.
+    if term is None or term is False:
+        return 0
+    if term is True:
+        return 1
+    try:
+        count = int(term)
+        valid = count == term and count >= 0
+    except (TypeError, ValueError):
+        valid = False
+    if not valid:
+        raise ValueError("The `terminal` attribute of each event must be a "
+                         "boolean or positive integer.")
+    return count
 
 
 def _validate_events(events):
-    # scipy's prepare_events: terminal is False/None/0 (not terminal), True
-    # (stop at the first occurrence) or a positive integer count.  Returns
-    # (events, direction, terminal), the last two as lists (the caller
-    # copies them into its slot's arrays).
-    if events is None:
-        return (), [], []
-    if callable(events):
-        events = (events,)
-    events = tuple(events)
-    direction = [0.0] * len(events)
-    terminal = [0] * len(events)
+    # Returns (events, direction, terminal), the last two as lists (the
+    # caller copies them into its slot's arrays).  One njit function, the
+    # common case, takes the short way.
+    if type(events) is CPUDispatcher:
+        term = getattr(events, "terminal", None)
+        value = getattr(events, "direction", 0)
+        return ((events,),
+                [value if type(value) is float
+                 else _as_float(value, "direction")],
+                [1 if term is True else _terminal_count(term)])
+    events = (events,) if callable(events) else tuple(events)
+    direction = []
+    terminal = []
     for i, event in enumerate(events):
         if not isinstance(event, CPUDispatcher):
             raise TypeError(
                 "each event must be a numba.njit function "
                 f"ev(t, y, *args) -> float; event {i} is {event!r}")
-        term = getattr(event, "terminal", None)
-        if term is None or term is False:
-            count = 0
-        elif term is True:
-            count = 1
-        else:
-            try:
-                count = int(term)
-                valid = count == term and count >= 0
-            except (TypeError, ValueError):
-                valid = False
-            if not valid:
-                raise ValueError("The `terminal` attribute of each event "
-                                 "must be a boolean or positive integer.")
-        terminal[i] = count
+        terminal.append(_terminal_count(getattr(event, "terminal", None)))
         value = getattr(event, "direction", 0)
-        direction[i] = (value if type(value) is float
-                        else _as_float(value, "direction"))
+        direction.append(value if type(value) is float
+                         else _as_float(value, "direction"))
     return events, direction, terminal
 
 
@@ -334,7 +328,8 @@ def _compile_error(what, exc):
 
 def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
               atol=1e-6, events=None, dense_output=False, first_step=None,
-              max_step=np.inf, max_steps=100_000, n_sub=8):
+              max_step=np.inf, max_steps=100_000, n_sub=8,
+              screen_events=True):
     """Solve an initial value problem with a compiled Dormand–Prince 5(4).
 
     A drop-in subset of ``scipy.integrate.solve_ivp(method="RK45")`` for
@@ -376,7 +371,12 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     max_steps : int, optional
         Give up (``code == -2``) after this many accepted steps.
     n_sub : int, optional
-        Event functions are sampled at ``n_sub + 1`` points of each step.
+        Event functions are sampled at ``n_sub + 1`` points of each step
+        (of the steps that the screen does not clear, see Notes).
+    screen_events : bool, optional
+        Evaluate the events at the midpoint of each step first, and at the
+        ``n_sub + 1`` points only if the values at the start, midpoint and
+        end do not rule out a crossing.  ``False`` samples every step.
 
     Returns
     -------
@@ -396,11 +396,20 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
 
     Notes
     -----
-    Events are sampled at ``n_sub + 1`` points of every step on the dense
+    Events are sampled at ``n_sub + 1`` points of a step on the dense
     output, so two roots within one step are both found unless they are
     closer than about ``h / n_sub`` (scipy compares only the step ends and
-    misses both).  An event function that is exactly 0 at ``t0`` is not
-    reported there.  See :func:`granflow_fast.integrate.make_solver`.
+    misses both).  With ``screen_events`` (the default) a step is first
+    screened: each event is evaluated at the midpoint (the end value is
+    needed anyway), and the step is sampled at all ``n_sub + 1`` points only
+    if, for some event, the three values include a zero, a sign change or
+    NaN, or the smallest ``|g|`` is not larger than their spread (max - min
+    plus ``|g0 - 2 g_mid + g1|``).  An event that is quadratic along a step
+    comes no closer to 0 than its smallest sample minus 1/16 of that
+    spread, so the screen clears only steps far from any root; it costs one
+    event evaluation per step instead of ``n_sub - 1``.  An event function
+    that is exactly 0 at ``t0`` is not reported there.  See
+    :func:`granflow_fast.integrate.make_solver`.
 
     The first call for a given ``fun`` and events compiles the kernels (a
     few seconds); later calls reuse them, and a workspace per
@@ -425,37 +434,36 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     >>> bool(abs(res.y[0, -1] - np.exp(-2.0)) < 1e-7)
     True
     """
-    # Fast paths first: the common input (a float64 array, float
-    # tolerances, int counts) is validated with a few scalar tests; anything
-    # else takes the general path, with the same checks and messages.
+    # Fast paths first: the common input (floats, a float64 array, int
+    # counts, a tuple of args) is validated with a few type and range tests;
+    # anything else takes the general path, with the same checks and
+    # messages.  (The Python side is half of a short solve: every test here
+    # costs 30-100 ns.)
     if method != "RK45":
         raise ValueError(f"`method` must be 'RK45' (the only method "
                          f"implemented), got {method!r}")
-    if not isinstance(fun, CPUDispatcher):
+    if type(fun) is not CPUDispatcher and not isinstance(fun, CPUDispatcher):
         raise TypeError("fun must be a numba.njit function fun(t, y, *args) "
                         f"returning dy/dt; got {type(fun).__name__}")
 
-    try:
-        t_pair = tuple(t_span)
-    except TypeError as exc:
-        raise ValueError("`t_span` must be a pair (t0, t1)") from exc
-    if len(t_pair) != 2:
-        raise ValueError(f"`t_span` must be a pair (t0, t1), got {t_span!r}")
-    t0 = _as_float(t_pair[0], "t_span[0]")
-    t1 = _as_float(t_pair[1], "t_span[1]")
-    if not (math.isfinite(t0) and math.isfinite(t1)):
+    if (type(t_span) is tuple and len(t_span) == 2
+            and type(t_span[0]) is float and type(t_span[1]) is float):
+        t0, t1 = t_span
+    else:
+        t0, t1 = _as_span(t_span)
+    if not (-math.inf < t0 < math.inf and -math.inf < t1 < math.inf):
         raise ValueError(f"`t_span` must be finite, got {t_span!r}")
 
     # What np.ascontiguousarray(y0, dtype=float64) would return unchanged.
+    # Finiteness is checked by the kernel (before fun is called).
     if not (type(y0) is np.ndarray and y0.dtype is _FLOAT64
-            and y0.ndim == 1 and y0.size and y0.flags.c_contiguous):
+            and y0.ndim == 1 and y0.size and y0.strides[0] == 8):
         y0 = _as_state(y0)
-    if not _dopri._all_finite(y0):
-        raise ValueError("`y0` must be finite (no NaN or inf)")
     n = y0.size
 
-    rtol = _as_float(rtol, "rtol")
-    if not (math.isfinite(rtol) and rtol > 0):
+    if type(rtol) is not float:
+        rtol = _as_float(rtol, "rtol")
+    if not 0.0 < rtol < math.inf:   # NaN fails
         raise ValueError(f"`rtol` must be positive and finite, got {rtol}")
     if rtol < RTOL_FLOOR:
         warnings.warn("At least one element of `rtol` is too small. "
@@ -463,22 +471,11 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
                       stacklevel=2)
         rtol = RTOL_FLOOR
     # A scalar atol is kept as a float (the slot's array is filled with it
-    # below); an array atol is passed on as given, once checked.
+    # below); an array atol is copied in, once checked.
     if type(atol) is float:
         atol_value, atol_arr = atol, None
     else:
-        try:
-            atol_arr = np.asarray(atol, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError("`atol` must be a number or an array of shape "
-                             "(n,)") from exc
-        if atol_arr.ndim == 0:
-            atol_value, atol_arr = float(atol_arr), None
-        elif atol_arr.shape != (n,):
-            raise ValueError(f"`atol` has wrong shape {atol_arr.shape}: "
-                             f"expected a scalar or shape ({n},)")
-        else:
-            atol_arr = np.ascontiguousarray(atol_arr)
+        atol_value, atol_arr = _as_atol(atol, n)
     if not (0.0 < atol_value < math.inf if atol_arr is None
             else _all_positive_finite(atol_arr)):   # NaN fails both
         raise ValueError("`atol` must be positive and finite")
@@ -491,29 +488,43 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
             raise ValueError("`first_step` must be positive.")
         if first > abs(t1 - t0):
             raise ValueError("`first_step` exceeds bounds.")
-    max_step = _as_float(max_step, "max_step")
+    if type(max_step) is not float:
+        max_step = _as_float(max_step, "max_step")
     if not max_step > 0:   # also rejects NaN
         raise ValueError("`max_step` must be positive.")
-    if not _is_count(max_steps) or max_steps < 1:
+    if type(max_steps) is not int:
+        max_steps = _as_count(max_steps, "max_steps")
+    if max_steps < 1:
         raise ValueError(f"`max_steps` must be an integer >= 1, got "
                          f"{max_steps!r}")
-    if not _is_count(n_sub) or n_sub < 1:
+    if type(n_sub) is not int:
+        n_sub = _as_count(n_sub, "n_sub")
+    if n_sub < 1:
         raise ValueError(f"`n_sub` must be an integer >= 1, got {n_sub!r}")
-    try:
-        args = tuple(args)
-    except TypeError as exc:
-        raise TypeError("Supplied 'args' cannot be unpacked. Please supply "
-                        f"`args` as a tuple (e.g. `args=({args},)`)") from exc
+    screen = screen_events is True or bool(screen_events)
+    dense = dense_output is True or bool(dense_output)
+    if type(args) is not tuple:
+        try:
+            args = tuple(args)
+        except TypeError as exc:
+            raise TypeError("Supplied 'args' cannot be unpacked. Please "
+                            "supply `args` as a tuple (e.g. "
+                            f"`args=({args},)`)") from exc
 
     has_events = events is not None
-    events, direction, terminal = _validate_events(events)
-    n_events = len(events)
+    if has_events:
+        events, direction, terminal = _validate_events(events)
+        n_events = len(events)
+    else:
+        events, n_events = (), 0
 
     if t0 == t1:
+        if not _dopri._all_finite(y0):
+            raise ValueError(Y0_NOT_FINITE)
         t = np.array([t0])
         y = y0[:, None].copy()
         sol = OdeSolution(t.copy(), y.T.copy(), np.zeros((0, n, 4))) \
-            if dense_output else None
+            if dense else None
         return _result(t, y, sol, [np.zeros(0) for _ in events],
                        [np.zeros((0, n)) for _ in events], has_events, 0, 0,
                        SUCCESS)
@@ -526,17 +537,16 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     solver, free = pool
     slot = free.pop() if free else _Slot(n, n_events, capacity)
     try:
-        if atol_arr is None:
-            atol_arr = slot.atol_filled(atol_value)
-        direction, terminal = slot.event_arrays(direction, terminal)
-        ws = slot.ws
+        slot.set_atol(atol_value, atol_arr)
+        if n_events:
+            slot.set_events(direction, terminal)
+        run = slot
         while True:
             try:
-                code, t_final, nfev, n_steps, ts, ys, Qs = (
-                    solver.integrate_dense(
-                        t0, t1, y0, args, rtol, atol_arr, first, max_step,
-                        int(max_steps), direction, terminal, int(n_sub),
-                        ws))
+                code, t_final, nfev, n_steps, m, total, ok, out = (
+                    solver.integrate_flat(
+                        t0, t1, y0, args, rtol, first, max_step, max_steps,
+                        n_sub, screen, dense, run.fbuf, run.ibuf, capacity))
             except (NumbaError, TypeError, ValueError) as exc:
                 _diagnose(exc, fun, events, t0, y0, args)
                 raise
@@ -544,46 +554,45 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
                 break
             # Rerun (deterministic) with room for every occurrence; this
             # workspace is not pooled, to keep only small ones alive.
-            capacity = int(ws.ev_count.max())
-            ws = _dopri._allocate_workspace(n, n_events, capacity)
-
-        # Copy out of ws: the slot goes back to the pool on return.  ts is
-        # the kernel's own new array (a view of its buffer): t as is.
-        t = ts
-        sgn = 1.0 if t1 > t0 else -1.0
-        if n_events:
-            ok, y, T, Y = _transpose_checked_events(
-                ts, ys, ws.y, t0, t_final, sgn, ws.ev_count, ws.t_ev,
-                ws.y_ev)
-            if n_events == 1:
-                t_events, y_events = [T], [Y]
-            else:
-                # Event e's records are rows start:stop of T and Y.
-                t_events, y_events, start = [], [], 0
-                for count in ws.ev_count.tolist():
-                    stop = start + (count if count < capacity else capacity)
-                    t_events.append(T[start:stop])
-                    y_events.append(Y[start:stop])
-                    start = stop
-        else:
-            ok, y = _transpose_checked(ts, ys, ws.y, t0, t_final, sgn)
-            t_events, y_events = [], []
-        # The rest of what the kernel promises, on scalars.
-        if code == SUCCESS:
-            ok = ok and t_final == t1
-        elif code == TERMINATED:
-            e = int(ws.info_i[_dopri.INFO_EVENT])
-            ok = (ok and 0 <= e < n_events and t_events[e].size > 0
-                  and t_events[e][-1] == t_final)
+            capacity = int(run.ev_count.max())
+            run = _Slot(n, n_events, capacity)
+            run.set_atol(atol_value, atol_arr)
+            run.set_events(direction, terminal)
+        counts = run.ev_count.tolist() if n_events > 1 else None
     finally:
         free.append(slot)
     if not ok:
         raise RuntimeError("granflow_fast.integrate: internal error, the "
                            "kernel returned an inconsistent trajectory")
-    # ts, ys and Qs are views of the kernel's (larger) buffers: compact
-    # copies for the interpolant, independent of t and y.
-    sol = OdeSolution(ts.copy(), ys.copy(), Qs.copy()) if dense_output \
-        else None
+    if nfev == 0 and code == NON_FINITE:
+        raise ValueError(Y0_NOT_FINITE)
+    # out = [t (m+1) | y (m+1, n) | event times (total) | event states
+    # (total, n) | dense coefficients (m, n, 4)], see _dopri._pack.  y is
+    # returned as scipy returns it, the transpose of a C-ordered (m+1, n).
+    m1 = m + 1
+    o = m1 * (n + 1)
+    t = out[:m1]
+    y = out[m1:o].reshape(m1, n).T
+    if n_events == 1:
+        t_events = [out[o:o + total]]
+        y_events = [out[o + total:o + total * (n + 1)].reshape(total, n)]
+    elif n_events:
+        # Event e's records are rows start:stop of both blocks.
+        t_events, y_events, start = [], [], 0
+        states = out[o + total:o + total * (n + 1)].reshape(total, n)
+        for count in counts:
+            stop = start + min(count, capacity)
+            t_events.append(out[o + start:o + stop])
+            y_events.append(states[start:stop])
+            start = stop
+    else:
+        t_events, y_events = [], []
+    if dense_output:
+        # Copies for the interpolant, independent of t and y.
+        Qs = out[o + total * (n + 1):].reshape(m, n, 4)
+        sol = OdeSolution(t.copy(), y.T.copy(), Qs.copy())
+    else:
+        sol = None
     return _result(t, y, sol, t_events, y_events, has_events, nfev, n_steps,
                    code)
 
