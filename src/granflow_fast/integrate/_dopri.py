@@ -409,20 +409,21 @@ def flat_views(fbuf, ibuf, n, n_events, ev_capacity):
 
 
 @njit(cache=True)
-def _pack(t0, t_bound, status, t_final, ts, ys, Qs, m, dense, ws):
+def _pack(t0, t_bound, status, t_final, ts, ys, Qs, m, dense, y_final,
+          ev_count, t_ev, y_ev, event):
     # integrate_flat's output: one new array holding, in this order, t (m+1),
     # y (m+1, n) row by row, the event records of all events one event after
     # the other, times (total,) then states (total, n), and, if dense, the
     # dense-output coefficients (m, n, 4).  Also checks what the driver
     # promises (t0 first, t_final last, t strictly monotone, the last state
-    # is ws.y, t_final is t_bound on SUCCESS and the last record of the
+    # is y_final, t_final is t_bound on SUCCESS and the last record of the
     # stopping event on TERMINATED).  Returns (ok, total, out).
     n = ys.shape[1]
     m1 = m + 1
-    n_events, capacity = ws.t_ev.shape
+    n_events, capacity = t_ev.shape
     total = 0
     for e in range(n_events):
-        total += min(ws.ev_count[e], capacity)
+        total += min(ev_count[e], capacity)
     size = m1 * (n + 1) + total * (n + 1)
     if dense:
         size += 4 * m * n
@@ -439,15 +440,15 @@ def _pack(t0, t_bound, status, t_final, ts, ys, Qs, m, dense, ws):
             out[o] = ys[i, j]
             o += 1
     for j in range(n):
-        if not ys[m, j] == ws.y[j]:   # NaN fails
+        if not ys[m, j] == y_final[j]:   # NaN fails
             ok = False
     o_y = o + total
     for e in range(n_events):
-        for i in range(min(ws.ev_count[e], capacity)):
-            out[o] = ws.t_ev[e, i]
+        for i in range(min(ev_count[e], capacity)):
+            out[o] = t_ev[e, i]
             o += 1
             for j in range(n):
-                out[o_y] = ws.y_ev[e, i, j]
+                out[o_y] = y_ev[e, i, j]
                 o_y += 1
     if dense:
         for i in range(m):
@@ -458,15 +459,15 @@ def _pack(t0, t_bound, status, t_final, ts, ys, Qs, m, dense, ws):
     if status == SUCCESS:
         ok = ok and t_final == t_bound
     elif status == TERMINATED:
-        e = ws.info_i[INFO_EVENT]
+        e = event
         ok = ok and 0 <= e < n_events
         if ok:
-            count = min(ws.ev_count[e], capacity)
-            ok = count > 0 and ws.t_ev[e, count - 1] == t_final
+            count = min(ev_count[e], capacity)
+            ok = count > 0 and t_ev[e, count - 1] == t_final
     return ok, total, out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _check_inputs(y0, atol, direction, terminal, n_sub, n_events, K, y, Q,
                   ev_count, t_ev, y_ev):
     # Shapes the kernels rely on (numba does no bounds checking).
@@ -524,7 +525,7 @@ def _store_truncated_segment(t_old, h, t_stop, Q, Qs_row):
             scale *= r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finish(info_f, info_i, status, t, nfev, n_steps, n_rejected, h_abs,
             event):
     info_f[INFO_T] = t
@@ -800,7 +801,7 @@ def make_solver(fun, events=(), inplace=False):
             raise ValueError("need n >= 1 and ev_capacity >= 0")
         return _allocate_workspace(n, n_events, ev_capacity)
 
-    @njit(cache=CACHE_CLOSURES)
+    @njit(cache=CACHE_CLOSURES, inline="always")
     def start(t0, t_bound, y0, args, rtol, atol, first_step, max_step, y, f,
               ys, f_new, g_left, counts):
         # Set-up: y, f = f(t0, y0), the initial |h| and the initial event
@@ -1188,7 +1189,8 @@ def make_solver(fun, events=(), inplace=False):
             max_steps, direction, terminal, n_sub, screen, ws, True, dense,
             np.empty(cap + 1), np.empty((cap + 1, n)), Qs0)
         ok, total, out = _pack(t0, t_bound, status, t, ts, ys, Qs, m, dense,
-                               ws)
+                               ws.y, ws.ev_count, ws.t_ev, ws.y_ev,
+                               ws.info_i[INFO_EVENT])
         return status, t, nfev, n_steps, m, total, ok, out
 
     return Solver(workspace, integrate, integrate_dense, dense_eval,
