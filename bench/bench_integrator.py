@@ -47,7 +47,10 @@ import _problems as P
 RTOLS = [10.0 ** -k for k in range(3, 13)]
 #: atol = ATOL_FACTOR * rtol for every method and component.
 ATOL_FACTOR = 1e-3
-METHODS = ("granflow", "scipy-RK45", "scipy-DOP853")
+METHODS = ("granflow", "granflow-every-step", "scipy-RK45", "scipy-DOP853")
+#: The granflow variants: solve_ivp's defaults, and with the event screen off (every
+#: step sampled at n_sub + 1 points).
+GRANFLOW_METHODS = ("granflow", "granflow-every-step")
 PROBLEMS = ("constant-friction", "arenstorf")
 #: Target speed-up at equal error over scipy RK45 (Python API).
 TARGET_SPEEDUP = 100.0
@@ -78,10 +81,12 @@ def make_call(problem, method, rtol, solve_ivp_fast):
             assert sol.status == 1, (method, rtol, sol.status, sol.message)
             X_t = sol.y_events[0][0][0]
             return int(sol.nfev), abs(X_t - exact) / exact
-        if method == "granflow":
+        if method in GRANFLOW_METHODS:
+            screen = method == "granflow"
+
             def call():
                 return solve_ivp_fast(P.cf_rhs, span, y0, args=args, events=P.cf_event,
-                                      rtol=rtol, atol=atol)
+                                      rtol=rtol, atol=atol, screen_events=screen)
         else:
             m = method.split("-")[1]
             fun, ev = P.cf_rhs.py_func, P.cf_event.py_func
@@ -97,7 +102,7 @@ def make_call(problem, method, rtol, solve_ivp_fast):
         def extract(sol):
             assert sol.status == 0, (method, rtol, sol.status, sol.message)
             return int(sol.nfev), float(np.linalg.norm(sol.y[:, -1] - y0))
-        if method == "granflow":
+        if method in GRANFLOW_METHODS:
             def call():
                 return solve_ivp_fast(P.arenstorf_rhs, span, y0, args=args, rtol=rtol,
                                       atol=atol)
@@ -267,53 +272,93 @@ def part_njit():
 # ----------------------------------------------------------------------------- part 1b
 
 #: rtols of the breakdown of one solve_ivp call.
-BREAKDOWN_RTOLS = (1e-6, 1e-12)
+BREAKDOWN_RTOLS = (1e-3, 1e-6, 1e-12)
 #: solve_ivp's default event sampling.
 API_N_SUB = 8
 
 
+def make_flat_loop(integrate_flat):
+    @njit
+    def flat_loop(nrep, t_bound, y0, args, rtol, n_sub, screen, fbuf, ibuf, capacity):
+        steps = 0
+        acc = 0.0
+        for _ in range(nrep):
+            st, t, nf, ns, m, total, ok, out = integrate_flat(
+                0.0, t_bound, y0, args, rtol, 0.0, np.inf, 100_000, n_sub, screen, False,
+                fbuf, ibuf, capacity)
+            steps += ns
+            acc += out[0] + st
+        return steps, acc
+    return flat_loop
+
+
+def make_fun_loop(fun):
+    @njit
+    def fun_loop(nrep, t, y0, args):
+        # scipy's signature, chained as the stages of a step are: each call allocates
+        # its result, as in solve_ivp.
+        n = y0.shape[0]
+        y = y0.copy()
+        acc = 0.0
+        for _ in range(nrep):
+            dydt = fun(t, y, *args)
+            for j in range(n):
+                y[j] = y0[j] + 1e-3 * dydt[j]
+                acc += dydt[j]
+        return acc
+    return fun_loop
+
+
 def part_breakdown(solve_ivp_fast):
     """Where the time of one ``solve_ivp`` call goes: the same solve through the layers."""
-    from granflow_fast.integrate import _dopri, ivp
+    from granflow_fast.integrate import ivp
 
     rows = []
     for problem in PROBLEMS:
         if problem == "constant-friction":
             fun, events, y0, args, t_bound = (P.cf_rhs, (P.cf_event,), np.array(P.CF_Y0),
                                               (P.CF_R,), P.CF_S_MAX)
-            direction, terminal = np.array([1.0]), np.array([1], dtype=np.int64)
         else:
             fun, events, y0, args, t_bound = (P.arenstorf_rhs, (), np.array(P.AR_Y0),
                                               (P.AR_MU,), P.AR_T)
-            direction, terminal = np.zeros(0), np.zeros(0, dtype=np.int64)
         # the solver solve_ivp itself builds and caches (private helper; saves compiling
-        # a second copy)
+        # a second copy), and a workspace of the kind solve_ivp pools
         S = ivp._solver_for(fun, events)
         n = y0.shape[0]
-        ws = _dopri._allocate_workspace(n, len(events), ivp.EVENT_CAPACITY)
-        loop = make_solve_loop(S.integrate)
+        cap = ivp.EVENT_CAPACITY
+        slot = ivp._Slot(n, len(events), cap)
+        if events:
+            slot.set_events([1.0], [1])
+        loop = make_flat_loop(S.integrate_flat)
+        fun_loop = make_fun_loop(fun)
         ev = events[0] if events else None
         for rtol in BREAKDOWN_RTOLS:
-            atol = np.full(n, ATOL_FACTOR * rtol)
+            atol = ATOL_FACTOR * rtol
+            slot.set_atol(atol, None)
+            nfev = solve_ivp_fast(fun, (0.0, t_bound), y0, args=args, events=ev, rtol=rtol,
+                                  atol=atol).nfev
             calls = {
                 "solve_ivp": lambda: solve_ivp_fast(fun, (0.0, t_bound), y0, args=args,
-                                                    events=ev, rtol=rtol, atol=atol[0]),
+                                                    events=ev, rtol=rtol, atol=atol),
                 "solve_ivp, span 1e-9 (fixed cost)": lambda: solve_ivp_fast(
-                    fun, (0.0, 1e-9), y0, args=args, events=ev, rtol=rtol, atol=atol[0]),
-                "S.integrate_dense from Python": lambda: S.integrate_dense(
-                    0.0, t_bound, y0, args, rtol, atol, 0.0, np.inf, 100_000, direction,
-                    terminal, API_N_SUB, ws),
-                "S.integrate from Python": lambda: S.integrate(
-                    0.0, t_bound, y0, args, rtol, atol, 0.0, np.inf, 100_000, direction,
-                    terminal, API_N_SUB, ws),
-                "S.integrate in an njit loop": lambda: loop(
-                    1, t_bound, y0, args, rtol, atol, direction, terminal, API_N_SUB, ws),
+                    fun, (0.0, 1e-9), y0, args=args, events=ev, rtol=rtol, atol=atol),
+                "S.integrate_flat from Python": lambda: S.integrate_flat(
+                    0.0, t_bound, y0, args, rtol, 0.0, np.inf, 100_000, API_N_SUB, True,
+                    False, slot.fbuf, slot.ibuf, cap),
+                "S.integrate_flat in an njit loop": lambda: loop(
+                    1000, t_bound, y0, args, rtol, API_N_SUB, True, slot.fbuf, slot.ibuf,
+                    cap),
+                "nfev × fun in an njit loop": lambda: fun_loop(100_000, 0.0, y0, args),
             }
+            # per-call times: the loops above run 1000 solves / 100000 evaluations
+            per_call = {"S.integrate_flat in an njit loop": 1e-3,
+                        "nfev × fun in an njit loop": nfev * 1e-5}
             timings = C.timeit_group(list(calls.values()))
-            row = dict(problem=problem, rtol=rtol)
+            row = dict(problem=problem, rtol=rtol, nfev=nfev)
             for name, (t_min, t_med, _, _) in zip(calls, timings):
-                row[name] = t_min
-                row[name + " (median)"] = t_med
+                f = per_call.get(name, 1.0)
+                row[name] = t_min * f
+                row[name + " (median)"] = t_med * f
             rows.append(row)
             C.print_flush(f"  breakdown {problem} {rtol:.0e}: " + ", ".join(
                 f"{k} {C.fmt_time(row[k])}" for k in calls))
@@ -323,8 +368,8 @@ def part_breakdown(solve_ivp_fast):
 # ----------------------------------------------------------------------------- report
 
 BREAKDOWN_COLUMNS = ("solve_ivp", "solve_ivp, span 1e-9 (fixed cost)",
-                     "S.integrate_dense from Python", "S.integrate from Python",
-                     "S.integrate in an njit loop")
+                     "S.integrate_flat from Python", "S.integrate_flat in an njit loop",
+                     "nfev × fun in an njit loop")
 
 
 def report(api_rows, njit_rows, info, api_note, breakdown=()):
@@ -333,8 +378,12 @@ def report(api_rows, njit_rows, info, api_note, breakdown=()):
         out += [
             "### Python API: `granflow_fast.integrate.solve_ivp` vs `scipy.integrate.solve_ivp`",
             "",
-            "granflow = `solve_ivp` with its defaults (events sampled at n_sub + 1 = 9 points "
-            "per step; scipy tests the sign at the step ends only). granflow gets `@njit` fun/events; scipy gets their `.py_func` (the same source as "
+            "granflow = `solve_ivp` with its defaults: each step's events screened at its "
+            "midpoint, and sampled at n_sub + 1 = 9 points where the screen cannot rule out a "
+            "crossing; granflow-every-step = `screen_events=False`, every step sampled at 9 "
+            "points (the same roots, see tests/test_events.py); scipy tests the sign at the "
+            "step ends only; (b) has no events, so both granflow rows are the same solve. "
+            "granflow gets `@njit` fun/events; scipy gets their `.py_func` (the same source as "
             "plain Python/numpy). atol = 1e-3·rtol. Times per solve, the three methods of one rtol timed with interleaved repeats: min and median over "
             f"{C.REPEATS} repeats (3 when one solve takes > {C.SLOW_CALL_SECONDS} s) of ≥ "
             f"{C.MIN_REPEAT_SECONDS} s each after a warm-up. Speed-ups are scipy RK45's t_min "
@@ -361,7 +410,7 @@ def report(api_rows, njit_rows, info, api_note, breakdown=()):
                 "(Python API)", ""]
         tab = []
         for problem in PROBLEMS:
-            for gm in ("granflow",):
+            for gm in GRANFLOW_METHODS:
                 g = [r for r in api_rows if r["problem"] == problem and r["method"] == gm]
                 if not g:
                     continue
@@ -395,10 +444,13 @@ def report(api_rows, njit_rows, info, api_note, breakdown=()):
                     "The same solve through the layers, timed together (interleaved "
                     "repeats, t_min; median in brackets): the full `solve_ivp`; "
                     "`solve_ivp` over a span of 1e-9 (one step: the fixed cost of a call); "
-                    "the compiled `integrate_dense` (what `solve_ivp` calls: stores every "
-                    "step) and `integrate` (final state only) called from Python with a "
-                    f"preallocated workspace; `integrate` in an njit loop. n_sub = {API_N_SUB} "
-                    "(`solve_ivp`'s default) throughout.", ""]
+                    "the compiled `integrate_flat` that `solve_ivp` calls, from Python with "
+                    "a pooled workspace (numba's dispatch, the kernel and boxing its result) "
+                    "and per solve in an njit loop of 1000 solves (the kernel alone); and "
+                    "nfev evaluations of `fun` alone (scipy's signature: each allocates its "
+                    "result), chained, in an njit loop: a floor for any solver that calls "
+                    f"`fun` nfev times. Defaults throughout (n_sub = {API_N_SUB}, event "
+                    "screen on).", ""]
             tab = []
             for r in breakdown:
                 rk = next(x["t_min"] for x in api_rows if x["problem"] == r["problem"]
@@ -407,9 +459,10 @@ def report(api_rows, njit_rows, info, api_note, breakdown=()):
                            + [f"{C.fmt_time(r[k])} ({C.fmt_time(r[k + ' (median)'])})"
                               for k in BREAKDOWN_COLUMNS]
                            + [C.fmt_ratio(rk / r["solve_ivp"]),
-                              C.fmt_ratio(rk / r["S.integrate in an njit loop"])])
+                              C.fmt_ratio(rk / r["S.integrate_flat in an njit loop"])])
             out += [C.md_table(["problem", "rtol", *BREAKDOWN_COLUMNS,
-                                "scipy RK45 / solve_ivp", "scipy RK45 / njit loop"], tab), "",
+                                "scipy RK45 / solve_ivp", "scipy RK45 / kernel in njit loop"],
+                                tab), "",
                     "(scipy RK45's t_min is from the work-precision table above, measured "
                     "a little earlier in the same run.)", ""]
     else:
@@ -453,7 +506,8 @@ def plot(api_rows):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    styles = {"granflow": "o-", "scipy-RK45": "s--", "scipy-DOP853": "^:"}
+    styles = {"granflow": "o-", "granflow-every-step": "x:", "scipy-RK45": "s--",
+              "scipy-DOP853": "^:"}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, problem in zip(axes, PROBLEMS):
         for method in METHODS:

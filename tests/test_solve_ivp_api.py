@@ -180,6 +180,29 @@ def test_bad_input_raises_value_error(kwargs, match):
         gauss(**kwargs)
 
 
+@njit(cache=True)
+def counting_decay(t, y, calls):
+    calls[0] += 1
+    return -y
+
+
+@pytest.mark.parametrize("y0", [np.array([1.0, np.nan]), np.array([np.inf]),
+                                [1.0, -np.inf]])
+@pytest.mark.parametrize("t_end", [1.0, 0.0])
+def test_non_finite_y0_raises_before_fun_is_called(y0, t_end):
+    # The kernel checks y0 before its first call of fun (a fun may index
+    # with int(y[i]), and numba does no bounds checking).
+    calls = np.zeros(1, dtype=np.int64)
+    with pytest.raises(ValueError, match="`y0` must be finite"):
+        solve_ivp(counting_decay, (0.0, t_end), y0, args=(calls,))
+    assert calls[0] == 0
+    # ... and the pooled workspace is fine for the next call.
+    res = solve_ivp(counting_decay, (0.0, 1.0), np.ones(np.size(y0)),
+                    args=(calls,), rtol=1e-8, atol=1e-10)
+    assert res.success and calls[0] == res.nfev
+    np.testing.assert_allclose(res.y[:, -1], np.exp(-1.0), rtol=1e-7)
+
+
 def test_fun_must_be_njit():
     with pytest.raises(TypeError, match="numba.njit"):
         solve_ivp(python_function, (0.0, 1.0), [1.0])

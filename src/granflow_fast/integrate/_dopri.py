@@ -694,6 +694,19 @@ def make_solver(fun, events=(), inplace=False):
             segment is truncated there.  The arrays grow by doubling.
         ``dense_eval(t, t_old, h, y_old, Q, out)``
             Shampine's interpolant, the module-level :func:`dense_eval`.
+        ``integrate_flat(t0, t_bound, y0, args, rtol, first_step, max_step,
+        max_steps, n_sub, screen, dense, fbuf, ibuf, ev_capacity) ->
+        (status, t, nfev, n_steps, m, total, ok, out)``
+            The entry point of :func:`granflow_fast.integrate.solve_ivp`:
+            the workspace, ``atol``, ``direction`` and ``terminal`` are views
+            of two buffers (:func:`flat_sizes`, :func:`flat_views`), which
+            cost ~0.3 us to pass from Python against ~2.5 us for a
+            ``Workspace``.  ``screen`` switches on the event screen (see
+            Events); the trajectory, the event records and, if ``dense``,
+            the dense-output coefficients come back in one new array
+            ``out`` (layout in ``_pack``), and ``ok`` is the kernel's check
+            of its own trajectory.  A non-finite ``y0`` returns
+            ``NON_FINITE`` with ``nfev == 0`` before ``fun`` is called.
 
     Notes
     -----
@@ -764,6 +777,15 @@ def make_solver(fun, events=(), inplace=False):
     and a sub-interval that starts at an exact 0 holds no crossing: an event
     function that is 0 at ``t0`` is not reported at ``t0``, and one that
     touches 0 exactly at a sample and turns back is reported once.
+
+    With ``screen`` (``integrate_flat`` only), each event is first
+    evaluated at the midpoint of the step (on the dense output, straight from
+    the stages) and at its end; the step is sampled at the ``n_sub + 1``
+    points only if, for some event, the values at the start, midpoint and
+    end include a zero, a sign change or NaN, or their smallest ``|g|``
+    does not exceed ``SCREEN_MARGIN`` times their spread.  Roots are always
+    located in the sampled sub-intervals, so a step that is sampled gives
+    the same roots with or without the screen.
 
     Unlike scipy, which compares signs only at the two ends of a step and so
     misses two roots in one step (scipy issue 9228), two roots in one step

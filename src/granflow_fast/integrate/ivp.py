@@ -1,13 +1,15 @@
 """scipy-compatible ``solve_ivp`` on the compiled Dormand–Prince kernels.
 
 Validation, the result object and the dense-output callable live here, in
-Python; the integration itself is one call of ``integrate_dense`` from
+Python; the integration itself is one call of ``integrate_flat`` from
 :func:`granflow_fast.integrate.make_solver`.
 
 The fixed cost of a call matters (a short solve is a few microseconds of
 compiled work), so the Python side avoids numpy calls on tiny arrays:
-scalars are checked in Python, arrays in small cached ``@njit`` helpers,
-workspaces are reused from a pool (see ``_POOLS``), and ``fun`` and the
+scalars are checked in Python by type and range, arrays in the kernel or in
+small cached ``@njit`` helpers, workspaces (two flat buffers each, cheap to
+pass to numba) are reused from a pool (see ``_POOLS``), the kernel returns
+the whole result in one array that is sliced here, and ``fun`` and the
 events are called on their own only to explain a failure (``_diagnose``).
 """
 
@@ -537,8 +539,9 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     solver, free = pool
     slot = free.pop() if free else _Slot(n, n_events, capacity)
     try:
-        slot.set_atol(atol_value, atol_arr)
-        if n_events:
+        if atol_arr is not None or atol_value != slot.atol_value:
+            slot.set_atol(atol_value, atol_arr)
+        if n_events and (direction, terminal) != slot.event_attrs:
             slot.set_events(direction, terminal)
         run = slot
         while True:
@@ -587,14 +590,20 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
             start = stop
     else:
         t_events, y_events = [], []
-    if dense_output:
+    if dense:
         # Copies for the interpolant, independent of t and y.
         Qs = out[o + total * (n + 1):].reshape(m, n, 4)
         sol = OdeSolution(t.copy(), y.T.copy(), Qs.copy())
     else:
         sol = None
-    return _result(t, y, sol, t_events, y_events, has_events, nfev, n_steps,
-                   code)
+    if not has_events:
+        t_events = y_events = None
+    # _result, written out (a call costs ~0.1 us of a ~10 us solve).
+    return OdeResult(t=t, y=y, sol=sol, t_events=t_events, y_events=y_events,
+                     nfev=nfev, njev=0, nlu=0,
+                     status=code if code >= 0 else -1,
+                     message=MESSAGES[code], success=code >= 0, code=code,
+                     n_steps=n_steps)
 
 
 def _as_state(y0):
