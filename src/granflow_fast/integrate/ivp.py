@@ -62,6 +62,8 @@ _SOLVERS = {}
 # calls in progress at once.
 _POOLS = {}
 _FLOAT64 = np.dtype(np.float64)
+_NDARRAY = np.ndarray
+_INF = math.inf
 Y0_NOT_FINITE = "`y0` must be finite (no NaN or inf)"
 _ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*m")
 
@@ -453,19 +455,19 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
         t0, t1 = t_span
     else:
         t0, t1 = _as_span(t_span)
-    if not (-math.inf < t0 < math.inf and -math.inf < t1 < math.inf):
+    if not (-_INF < t0 < _INF and -_INF < t1 < _INF):
         raise ValueError(f"`t_span` must be finite, got {t_span!r}")
 
     # What np.ascontiguousarray(y0, dtype=float64) would return unchanged.
     # Finiteness is checked by the kernel (before fun is called).
-    if not (type(y0) is np.ndarray and y0.dtype is _FLOAT64
+    if not (type(y0) is _NDARRAY and y0.dtype is _FLOAT64
             and y0.ndim == 1 and y0.size and y0.strides[0] == 8):
         y0 = _as_state(y0)
     n = y0.size
 
     if type(rtol) is not float:
         rtol = _as_float(rtol, "rtol")
-    if not 0.0 < rtol < math.inf:   # NaN fails
+    if not 0.0 < rtol < _INF:   # NaN fails
         raise ValueError(f"`rtol` must be positive and finite, got {rtol}")
     if rtol < RTOL_FLOOR:
         warnings.warn("At least one element of `rtol` is too small. "
@@ -478,7 +480,7 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
         atol_value, atol_arr = atol, None
     else:
         atol_value, atol_arr = _as_atol(atol, n)
-    if not (0.0 < atol_value < math.inf if atol_arr is None
+    if not (0.0 < atol_value < _INF if atol_arr is None
             else _all_positive_finite(atol_arr)):   # NaN fails both
         raise ValueError("`atol` must be positive and finite")
 
