@@ -467,7 +467,7 @@ def _pack(t0, t_bound, status, t_final, ts, ys, Qs, m, dense, y_final,
     return ok, total, out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _check_inputs(y0, atol, direction, terminal, n_sub, n_events, K, y, Q,
                   ev_count, t_ev, y_ev):
     # Shapes the kernels rely on (numba does no bounds checking).
@@ -525,7 +525,7 @@ def _store_truncated_segment(t_old, h, t_stop, Q, Qs_row):
             scale *= r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _finish(info_f, info_i, status, t, nfev, n_steps, n_rejected, h_abs,
             event):
     info_f[INFO_T] = t
@@ -823,7 +823,7 @@ def make_solver(fun, events=(), inplace=False):
             raise ValueError("need n >= 1 and ev_capacity >= 0")
         return _allocate_workspace(n, n_events, ev_capacity)
 
-    @njit(cache=CACHE_CLOSURES, inline="always")
+    @njit(cache=CACHE_CLOSURES)
     def start(t0, t_bound, y0, args, rtol, atol, first_step, max_step, y, f,
               ys, f_new, g_left, counts):
         # Set-up: y, f = f(t0, y0), the initial |h| and the initial event
