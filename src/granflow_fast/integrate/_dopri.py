@@ -47,6 +47,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .._numerics.roots import brent_step
 from .tableau import A, B, C, E, P, ERROR_ESTIMATOR_ORDER
 
 # Step-size controller, exactly scipy's RK45 (scipy/integrate/_ivp/rk.py).
@@ -538,59 +539,6 @@ def _finish(info_f, info_i, status, t, nfev, n_steps, n_rejected, h_abs,
 
 
 @njit(cache=True)
-def _brent_update(a, fa, b, fb, c, fc, d, e_prev, tol):
-    # One iteration of Brent's zero finder [3], without the evaluation.
-    # b and c bracket the root, b is the best estimate, a the previous b.
-    # Returns the new state, with the next point to evaluate in b, and
-    # done=True once |c - b| <= 2 tol or fb == 0.
-    if (fb > 0.0) == (fc > 0.0):
-        c, fc = a, fa
-        d = b - a
-        e_prev = d
-    if abs(fc) < abs(fb):
-        a, fa = b, fb
-        b, fb = c, fc
-        c, fc = a, fa
-    m = 0.5 * (c - b)
-    if abs(m) <= tol or fb == 0.0:
-        return a, fa, b, fb, c, fc, d, e_prev, True
-    if abs(e_prev) >= tol and abs(fa) > abs(fb):
-        # Secant (a == c) or inverse quadratic interpolation.
-        s = fb / fa
-        if a == c:
-            p = 2.0 * m * s
-            q = 1.0 - s
-        else:
-            qa = fa / fc
-            r = fb / fc
-            p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0))
-            q = (qa - 1.0) * (r - 1.0) * (s - 1.0)
-        if p > 0.0:
-            q = -q
-        else:
-            p = -p
-        # Accept the interpolation only if it stays well inside the bracket
-        # and shrinks faster than bisection would.
-        if 2.0 * p < min(3.0 * m * q - abs(tol * q), abs(e_prev * q)):
-            e_prev = d
-            d = p / q
-        else:
-            d = m
-            e_prev = m
-    else:
-        d = m
-        e_prev = m
-    a, fa = b, fb
-    if abs(d) > tol:
-        b += d
-    elif m > 0.0:
-        b += tol
-    else:
-        b -= tol
-    return a, fa, b, fb, c, fc, d, e_prev, False
-
-
-@njit(cache=True)
 def _is_crossing(g_a, g_b, direction):
     # Does an event with values g_a, g_b at the ends of a sub-interval cross
     # in it, counting only the direction asked for?  A sub-interval that
@@ -859,15 +807,16 @@ def make_solver(fun, events=(), inplace=False):
         # Brent's method on g(t) = ev_e(t, y_dense(t)) in [t_a, t_b], where
         # g_a * g_b < 0.  Returns the end of the final bracket on the far side
         # of the crossing (the sign of g_b, or an exact zero).
-        tol = 0.5 * ROOT_TOL_EPS * EPS * max(abs(t_a), abs(t_b), abs(h))
+        # A fixed absolute tolerance: xtol = 2 tol, rtol = 0.
+        xtol = ROOT_TOL_EPS * EPS * max(abs(t_a), abs(t_b), abs(h))
         a, fa = t_a, g_a
         b, fb = t_b, g_b
         c, fc = t_a, g_a
         d = b - a
         e_prev = d
         for _ in range(ROOT_MAX_ITER):
-            a, fa, b, fb, c, fc, d, e_prev, done = _brent_update(
-                a, fa, b, fb, c, fc, d, e_prev, tol)
+            a, fa, b, fb, c, fc, d, e_prev, _tol, done = brent_step(
+                a, fa, b, fb, c, fc, d, e_prev, xtol, 0.0)
             if done:
                 break
             dense_eval(b, t_old, h, y_old, Q, yd)
