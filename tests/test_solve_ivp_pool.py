@@ -6,7 +6,7 @@ import pytest
 from numba import njit, objmode
 
 import _problems as P
-from granflow_fast.integrate import _dopri, ivp, solve_ivp
+from granflow_fast.integrate import ivp, solve_ivp
 
 
 def osc(**kwargs):
@@ -31,14 +31,23 @@ def test_warm_call_allocates_no_workspace(monkeypatch):
     # (fun, events, n) reuse its workspace.
     osc()
     calls = []
-    allocate = _dopri._allocate_workspace
-    monkeypatch.setattr(_dopri, "_allocate_workspace",
-                        lambda *a: calls.append(a) or allocate(*a))
+
+    class Spy(ivp._Slot):
+        __slots__ = ()
+
+        def __init__(self, *a):
+            calls.append(a)
+            super().__init__(*a)
+
+    monkeypatch.setattr(ivp, "_Slot", Spy)
     for rtol in (1e-3, 1e-6, 1e-3):
         osc(rtol=rtol, atol=np.full(2, 1e-8) if rtol == 1e-6 else 1e-6)
     assert calls == []
     key = (P.oscillator, (P.osc_position,), 2, ivp.EVENT_CAPACITY)
     assert len(ivp._POOLS[key][1]) == 1
+    # The spy sees a workspace that is new: another len(y0).
+    solve_ivp(P.gauss, (0.0, 1.0), np.ones(7))
+    assert calls == [(7, 0, ivp.EVENT_CAPACITY)]
 
 
 _inner_calls = []

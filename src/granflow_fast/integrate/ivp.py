@@ -53,8 +53,8 @@ MESSAGES = {
 # make_solver per (fun, events): repeated calls reuse the compiled kernels.
 _SOLVERS = {}
 # Per (fun, events, n, EVENT_CAPACITY): the solver and a free list of _Slots.
-# Allocating a workspace from Python costs 7-14 us (a namedtuple of 18
-# arrays built in numba and boxed), more than the rest of a short solve, so
+# Allocating a workspace from Python costs ~10 us (two buffers and their 19
+# views built in numba and boxed), more than the rest of a short solve, so
 # the workspaces are reused.  A call pops a slot and puts it back when it has
 # copied its results out; a call made meanwhile (from a callback, or another
 # thread) finds the list empty and allocates its own, so nested or concurrent
