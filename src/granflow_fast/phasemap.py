@@ -19,10 +19,10 @@ import math
 import os
 import time
 
-import numba
 import numpy as np
 
 from . import api
+from ._parallel import numba_threads
 from ._validate import check_number, check_rtol
 from .physics import characteristics as ch
 from .physics import phasemap as kp
@@ -190,15 +190,11 @@ def phase_map(theta_range=None, psi_range=None, res=DEFAULT_RES, *, theta_deg=No
     a_tr = kp.TRACE_LINE.address()
     a_h = kp.H_STAR.address()
     p = np.ascontiguousarray(law.params, dtype=float)
-    old = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
+    with numba_threads(threads):
         t0 = time.perf_counter()
         kp.theta_psi_map(a_tr, a_h, tans, psi, p, trace_rtol, bool(trace), out["dpsi_dlnh"],
                          out["B_star"], out["B_max"], out["xi_s"], code, nfev, ps, threads)
         seconds = time.perf_counter() - t0
-    finally:
-        numba.set_num_threads(old)
     return {"kind": "theta_psi", "theta_deg": theta_deg, "psi": psi, **out,
             "no_solution": ~(out["B_star"] < out["B_max"]) & np.isfinite(out["B_star"])
             & np.isfinite(out["B_max"]),
@@ -267,14 +263,10 @@ def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RE
     delta = np.empty_like(dpsi)
     a_s = kp.SHOOT_MANY.address()
     p = np.ascontiguousarray(law.params, dtype=float)
-    old = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
+    with numba_threads(threads):
         t0 = time.perf_counter()
         kp.matching_field(a_s, t, p, rtol, z, psi, dpsi, delta, threads)
         seconds = time.perf_counter() - t0
-    finally:
-        numba.set_num_threads(old)
     res_ = {"kind": "matching", "theta_deg": theta_deg, "z": z, "psi": psi, "dpsi_dlnh": dpsi,
             "delta": delta, "psi_star": ps, "law_params": p.copy(), "law": repr(law),
             "rtol": rtol, "threads": threads, "seconds": seconds}

@@ -37,13 +37,13 @@ import os
 import re
 import socket
 import sys
-import threading
 import uuid
 
 import numba
 import numpy as np
 
 from . import api
+from ._parallel import numba_threads
 from ._validate import check_number
 from .physics import sweep as ks
 
@@ -88,8 +88,6 @@ MIN_CHUNK = 8
 MAX_CHUNK = 1 << 16
 
 _ROW_DTYPE = np.dtype([(c, "f8") for c in FLOAT_COLUMNS] + [(c, "i8") for c in INT_COLUMNS])
-# the workqueue threading layer must not be entered by two threads at once
-_LAUNCH_LOCK = threading.Lock()
 
 
 class SweepResult(dict):
@@ -267,35 +265,17 @@ def _compute_rows(spec, start, stop, threads):
     s = spec.settings
     a_ns = ks.SOLVE_NOSLIP.address()
     a_r = ks.SOLVE_ROUGH.address()
-    try:
-        layer_safe = numba.threading_layer() in ("omp", "tbb")
-    except ValueError:  # no parallel launch yet
-        layer_safe = False
-    lock = _NullLock() if layer_safe else _LAUNCH_LOCK
-    with lock:
-        old = numba.get_num_threads()
-        numba.set_num_threads(threads)
-        try:
-            ks.solve_points(a_ns, a_r, cols["theta_deg"], cols["mu_s"], cols["mu_2"],
-                            cols["I0"], cols["wall"], s["half_width"], s["diameter"], s["g"],
-                            s["rtol_rough"], s["rtol_noslip"], s["rtol_rough_near_mu2"],
-                            s["near_mu2"], fo, io, threads)
-        finally:
-            numba.set_num_threads(old)
+    with numba_threads(threads):
+        ks.solve_points(a_ns, a_r, cols["theta_deg"], cols["mu_s"], cols["mu_2"],
+                        cols["I0"], cols["wall"], s["half_width"], s["diameter"], s["g"],
+                        s["rtol_rough"], s["rtol_noslip"], s["rtol_rough_near_mu2"],
+                        s["near_mu2"], fo, io, threads)
     rows = np.empty(n, dtype=_ROW_DTYPE)
     for j, c in enumerate(FLOAT_COLUMNS):
         rows[c] = fo[:, j]
     for j, c in enumerate(INT_COLUMNS):
         rows[c] = io[:, j]
     return rows
-
-
-class _NullLock:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def _dask_chunk(payload, k, threads):
