@@ -221,6 +221,22 @@ def test_record_capacity_overflow_is_hidden_by_the_api(monkeypatch):
                                np.pi * (np.arange(7) + 0.5), atol=1e-7)
 
 
+def test_record_capacity_overflow_with_several_events(monkeypatch):
+    # The rerun with room for every occurrence, and the split of the
+    # kernel's one record array into per-event arrays.
+    monkeypatch.setattr(ivp, "EVENT_CAPACITY", 2)
+    res = osc(OSC_EVENTS, t_end=21.0)
+    assert res.code == 0
+    pos, vel, clock = res.t_events
+    np.testing.assert_allclose(pos, np.pi * (np.arange(7) + 0.5), atol=1e-7)
+    np.testing.assert_allclose(vel, np.pi * np.arange(1, 7), atol=1e-7)
+    np.testing.assert_allclose(clock, [1.6], atol=1e-12)
+    for t, y in zip(res.t_events, res.y_events):
+        assert y.shape == (t.size, 2)
+    np.testing.assert_allclose(res.y_events[0][:, 0], 0.0, atol=1e-7)
+    np.testing.assert_allclose(res.y_events[1][:, 1], 0.0, atol=1e-7)
+
+
 # Event screening (solve_ivp's default): a step is sampled at its n_sub + 1
 # points only where the values at its start, midpoint and end do not rule out
 # a crossing.

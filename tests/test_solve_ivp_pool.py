@@ -107,3 +107,29 @@ def test_empty_event_list_gives_two_lists():
     res = solve_ivp(P.gauss, (0.0, 1.0), [1.0, 2.0], events=[])
     assert res.t_events == [] and res.y_events == []
     assert res.t_events is not res.y_events
+
+
+def test_flat_workspace_views_and_lengths():
+    # The layout of solve_ivp's two buffers: the views do not overlap (each
+    # filled with its own value survives the others), and buffers of the
+    # wrong length are refused.
+    from granflow_fast.integrate import _dopri
+    n, n_ev, cap = 3, 2, 4
+    n_float, n_int = _dopri.flat_sizes(n, n_ev, cap)
+    fbuf, ibuf = np.zeros(n_float), np.zeros(n_int, dtype=np.int64)
+    ws, atol, direction, terminal = _dopri.flat_views(fbuf, ibuf, n, n_ev, cap)
+    floats = [a for a in ws if a.dtype == np.float64] + [atol, direction]
+    ints = [a for a in ws if a.dtype == np.int64] + [terminal]
+    assert sum(a.size for a in floats) == n_float
+    assert sum(a.size for a in ints) == n_int
+    for k, a in enumerate(floats):
+        a.fill(k + 1)
+    for k, a in enumerate(ints):
+        a.fill(k + 1)
+    for k, a in enumerate(floats):
+        assert np.all(a == k + 1)
+    for k, a in enumerate(ints):
+        assert np.all(a == k + 1)
+    assert np.all(fbuf > 0) and np.all(ibuf > 0)
+    with pytest.raises(ValueError, match="wrong length"):
+        _dopri.flat_views(fbuf[:-1], ibuf, n, n_ev, cap)

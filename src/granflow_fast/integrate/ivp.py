@@ -207,21 +207,28 @@ class _Slot:
         self.event_attrs = None
 
     def set_atol(self, value, array):
-        """Fill ``atol`` with the float ``value``, or copy ``array``."""
+        """Fill ``atol`` with the float ``value``, or copy ``array``.
+
+        The caller skips the call when ``array is None and value ==
+        self.atol_value`` (nothing would change).
+        """
         if array is not None:
             self.atol[:] = array
             self.atol_value = math.nan
-        elif value != self.atol_value:
+        else:
             self.atol.fill(value)
             self.atol_value = value
 
     def set_events(self, direction, terminal):
-        """Copy the lists ``direction`` and ``terminal`` in."""
-        if (direction, terminal) != self.event_attrs:
-            for e in range(len(direction)):
-                self.direction[e] = direction[e]
-                self.terminal[e] = terminal[e]
-            self.event_attrs = (direction, terminal)
+        """Copy the lists ``direction`` and ``terminal`` in.
+
+        The caller skips the call when ``(direction, terminal) ==
+        self.event_attrs``.
+        """
+        for e in range(len(direction)):
+            self.direction[e] = direction[e]
+            self.terminal[e] = terminal[e]
+        self.event_attrs = (direction, terminal)
 
 
 @njit(cache=True)
@@ -294,17 +301,20 @@ def _terminal_count(term):
     return count
 
 
+def _event_settings(event):
+    # (direction, terminal count) of one event, read as scipy reads them.
+    value = getattr(event, "direction", 0)
+    return (value if type(value) is float else _as_float(value, "direction"),
+            _terminal_count(getattr(event, "terminal", None)))
+
+
 def _validate_events(events):
     # Returns (events, direction, terminal), the last two as lists (the
     # caller copies them into its slot's arrays).  One njit function, the
-    # common case, takes the short way.
+    # common case, skips the loop.
     if type(events) is CPUDispatcher:
-        term = getattr(events, "terminal", None)
-        value = getattr(events, "direction", 0)
-        return ((events,),
-                [value if type(value) is float
-                 else _as_float(value, "direction")],
-                [1 if term is True else _terminal_count(term)])
+        direction, count = _event_settings(events)
+        return (events,), [direction], [count]
     events = (events,) if callable(events) else tuple(events)
     direction = []
     terminal = []
@@ -313,10 +323,9 @@ def _validate_events(events):
             raise TypeError(
                 "each event must be a numba.njit function "
                 f"ev(t, y, *args) -> float; event {i} is {event!r}")
-        terminal.append(_terminal_count(getattr(event, "terminal", None)))
-        value = getattr(event, "direction", 0)
-        direction.append(value if type(value) is float
-                         else _as_float(value, "direction"))
+        d, count = _event_settings(event)
+        direction.append(d)
+        terminal.append(count)
     return events, direction, terminal
 
 
