@@ -19,7 +19,6 @@ def jop_params(mu_s=0.38, mu_2=0.64, I0=0.28):
 def test_jop_J_matches_quadrature(Y):
     # J(Y) = ∫_0^Y Ŷ² dμ/dŶ dŶ with dμ/dY = -Δμ / (2 √Y (√Y + 1)²) (derivative of Eq. 31)
     p = jop_params()
-    dmu = p[2] - p[1]
     # 30-digit quadrature after Ŷ = Y τ², which makes the integrand smooth and O(1):
     # Ŷ² μ_Y dŶ = -Δμ u⁵ τ⁴/(1 + u τ)² dτ with u = √Y
     mp.mp.dps = 30

@@ -21,5 +21,6 @@ from .integrate import solve_ivp
 __all__ = [
     "solve_channel", "solve_deadzone", "phase_diagram", "bagnold_line", "flow_net",
     "velocity_field", "thin_layer_profile", "inertial_number_equilibrium", "lambda_eq14",
-    "characteristic_curve", "JopLaw", "LinearLaw", "CustomLaw", "solve_ivp",
+    "characteristic_curve", "JopLaw", "LinearLaw", "CustomLaw", "solve_ivp", "sweep",
+    "load_sweep",
 ]
