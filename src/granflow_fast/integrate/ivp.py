@@ -187,10 +187,12 @@ def _solver_for(fun, events):
 
 class _Slot:
     """A flat workspace (two buffers) and views of its settings, owned by one
-    call at a time."""
+    call at a time.  ``prep`` is the :class:`_Prepared` whose ``atol``,
+    ``direction`` and ``terminal`` the buffers hold (the caller writes them
+    only when it has another one)."""
 
     __slots__ = ("fbuf", "ibuf", "capacity", "atol", "direction", "terminal",
-                 "ev_count", "info_i", "atol_value", "event_attrs")
+                 "ev_count", "info_i", "prep")
 
     def __init__(self, n, n_events, capacity):
         n_float, n_int = _dopri.flat_sizes(n, n_events, capacity)
@@ -201,34 +203,20 @@ class _Slot:
             self.fbuf, self.ibuf, n, n_events, capacity)
         self.ev_count = ws.ev_count
         self.info_i = ws.info_i
-        # What atol and (direction, terminal) hold, so that a call with the
-        # same settings as the last one writes nothing.
-        self.atol_value = math.nan
-        self.event_attrs = None
+        self.prep = None
 
     def set_atol(self, value, array):
-        """Fill ``atol`` with the float ``value``, or copy ``array``.
-
-        The caller skips the call when ``array is None and value ==
-        self.atol_value`` (nothing would change).
-        """
+        """Fill ``atol`` with the float ``value``, or copy ``array``."""
         if array is not None:
             self.atol[:] = array
-            self.atol_value = math.nan
         else:
             self.atol.fill(value)
-            self.atol_value = value
 
     def set_events(self, direction, terminal):
-        """Copy the lists ``direction`` and ``terminal`` in.
-
-        The caller skips the call when ``(direction, terminal) ==
-        self.event_attrs``.
-        """
+        """Copy the lists ``direction`` and ``terminal`` in."""
         for e in range(len(direction)):
             self.direction[e] = direction[e]
             self.terminal[e] = terminal[e]
-        self.event_attrs = (direction, terminal)
 
 
 @njit(cache=True)
@@ -267,9 +255,9 @@ def _as_span(t_span):
             _as_float(t_pair[1], "t_span[1]"))
 
 
-def _as_atol(atol, n):
-    # The general path of atol: (value, None) for a scalar, (nan, array of
-    # shape (n,)) otherwise; the caller checks the values.
+def _as_atol(atol):
+    # The general path of atol: (value, None) for a scalar, (nan, 1-D array)
+    # otherwise; the caller checks the values, and the shape against len(y0).
     try:
         atol_arr = np.asarray(atol, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -277,9 +265,9 @@ def _as_atol(atol, n):
                          "(n,)") from exc
     if atol_arr.ndim == 0:
         return float(atol_arr), None
-    if atol_arr.shape != (n,):
+    if atol_arr.ndim != 1:
         raise ValueError(f"`atol` has wrong shape {atol_arr.shape}: "
-                         f"expected a scalar or shape ({n},)")
+                         "expected a scalar or shape (n,)")
     return math.nan, np.ascontiguousarray(atol_arr)
 
 
@@ -428,7 +416,11 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     few seconds); later calls reuse them, and a workspace per
     ``(fun, events, len(y0))``.  A call made while another is running (from
     ``fun`` or an event through ``numba.objmode``, or from another thread)
-    gets a workspace of its own.
+    gets a workspace of its own.  The validated settings (all arguments but
+    ``t_span``, ``y0`` and ``args``) of the last call are kept and reused by
+    a call whose settings compare equal, if ``rtol`` and ``atol`` are floats
+    and ``events`` is ``None`` or one njit function; the events'
+    ``terminal`` and ``direction`` are read on every call.
 
     The step sequence is scipy's: same initial step, error norm and step
     controller.  Differences from scipy are at the level of floating-point
@@ -447,17 +439,35 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     >>> bool(abs(res.y[0, -1] - np.exp(-2.0)) < 1e-7)
     True
     """
-    # Fast paths first: the common input (floats, a float64 array, int
-    # counts, a tuple of args) is validated with a few type and range tests;
-    # anything else takes the general path, with the same checks and
-    # messages.  (The Python side is half of a short solve: every test here
-    # costs 30-100 ns.)
-    if method != "RK45":
-        raise ValueError(f"`method` must be 'RK45' (the only method "
-                         f"implemented), got {method!r}")
-    if type(fun) is not CPUDispatcher and not isinstance(fun, CPUDispatcher):
-        raise TypeError("fun must be a numba.njit function fun(t, y, *args) "
-                        f"returning dy/dt; got {type(fun).__name__}")
+    # The settings that a loop of calls usually keeps (everything but t_span,
+    # y0 and args) are validated once and reused while they compare equal to
+    # the last call's (see _Prepared); t_span, y0 and args are checked on
+    # every call, on a fast path for the common types.  (The Python side is
+    # half of a short solve: every test here costs 30-100 ns.)
+    global _LAST
+    if (type(rtol) is float and type(atol) is float
+            and (events is None or type(events) is CPUDispatcher)):
+        key = (fun, rtol, atol, events, getattr(events, "direction", 0),
+               getattr(events, "terminal", None), first_step, max_step,
+               max_steps, type(max_steps), n_sub, type(n_sub), screen_events,
+               dense_output, method)
+        prep = _LAST
+        try:
+            hit = key == prep.key
+        except Exception:   # an argument whose == is not a bool
+            hit = False
+        if not hit:
+            prep = _LAST = _prepare(fun, method, rtol, atol, events,
+                                    first_step, max_step, max_steps, n_sub,
+                                    screen_events, dense_output, key)
+    else:
+        prep = _prepare(fun, method, rtol, atol, events, first_step,
+                        max_step, max_steps, n_sub, screen_events,
+                        dense_output, None)
+    if prep.warn:
+        warnings.warn("At least one element of `rtol` is too small. "
+                      f"Setting `rtol = np.maximum(rtol, {RTOL_FLOOR})`.",
+                      stacklevel=2)
 
     if (type(t_span) is tuple and len(t_span) == 2
             and type(t_span[0]) is float and type(t_span[1]) is float):
@@ -466,6 +476,8 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
         t0, t1 = _as_span(t_span)
     if not (-_INF < t0 < _INF and -_INF < t1 < _INF):
         raise ValueError(f"`t_span` must be finite, got {t_span!r}")
+    if prep.first > abs(t1 - t0):
+        raise ValueError("`first_step` exceeds bounds.")
 
     # What np.ascontiguousarray(y0, dtype=float64) would return unchanged.
     # Finiteness is checked by the kernel (before fun is called).
@@ -473,49 +485,10 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
             and y0.ndim == 1 and y0.size and y0.strides[0] == 8):
         y0 = _as_state(y0)
     n = y0.size
-
-    if type(rtol) is not float:
-        rtol = _as_float(rtol, "rtol")
-    if not 0.0 < rtol < _INF:   # NaN fails
-        raise ValueError(f"`rtol` must be positive and finite, got {rtol}")
-    if rtol < RTOL_FLOOR:
-        warnings.warn("At least one element of `rtol` is too small. "
-                      f"Setting `rtol = np.maximum(rtol, {RTOL_FLOOR})`.",
-                      stacklevel=2)
-        rtol = RTOL_FLOOR
-    # A scalar atol is kept as a float (the slot's array is filled with it
-    # below); an array atol is copied in, once checked.
-    if type(atol) is float:
-        atol_value, atol_arr = atol, None
-    else:
-        atol_value, atol_arr = _as_atol(atol, n)
-    if not (0.0 < atol_value < _INF if atol_arr is None
-            else _all_positive_finite(atol_arr)):   # NaN fails both
-        raise ValueError("`atol` must be positive and finite")
-
-    if first_step is None:
-        first = 0.0
-    else:
-        first = _as_float(first_step, "first_step")
-        if not (first > 0 and math.isfinite(first)):
-            raise ValueError("`first_step` must be positive.")
-        if first > abs(t1 - t0):
-            raise ValueError("`first_step` exceeds bounds.")
-    if type(max_step) is not float:
-        max_step = _as_float(max_step, "max_step")
-    if not max_step > 0:   # also rejects NaN
-        raise ValueError("`max_step` must be positive.")
-    if type(max_steps) is not int:
-        max_steps = _as_count(max_steps, "max_steps")
-    if max_steps < 1:
-        raise ValueError(f"`max_steps` must be an integer >= 1, got "
-                         f"{max_steps!r}")
-    if type(n_sub) is not int:
-        n_sub = _as_count(n_sub, "n_sub")
-    if n_sub < 1:
-        raise ValueError(f"`n_sub` must be an integer >= 1, got {n_sub!r}")
-    screen = screen_events is True or bool(screen_events)
-    dense = dense_output is True or bool(dense_output)
+    atol_arr = prep.atol_arr
+    if atol_arr is not None and atol_arr.shape != (n,):
+        raise ValueError(f"`atol` has wrong shape {atol_arr.shape}: "
+                         f"expected a scalar or shape ({n},)")
     if type(args) is not tuple:
         try:
             args = tuple(args)
@@ -524,13 +497,9 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
                             "supply `args` as a tuple (e.g. "
                             f"`args=({args},)`)") from exc
 
-    has_events = events is not None
-    if has_events:
-        events, direction, terminal = _validate_events(events)
-        n_events = len(events)
-    else:
-        events, n_events = (), 0
-
+    events = prep.events
+    n_events = prep.n_events
+    dense = prep.dense
     if t0 == t1:
         if not _dopri._all_finite(y0):
             raise ValueError(Y0_NOT_FINITE)
@@ -539,28 +508,34 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
         sol = OdeSolution(t.copy(), y.T.copy(), np.zeros((0, n, 4))) \
             if dense else None
         return _result(t, y, sol, [np.zeros(0) for _ in events],
-                       [np.zeros((0, n)) for _ in events], has_events, 0, 0,
-                       SUCCESS)
+                       [np.zeros((0, n)) for _ in events], prep.has_events,
+                       0, 0, SUCCESS)
 
     capacity = EVENT_CAPACITY
-    key = (fun, events, n, capacity)
-    pool = _POOLS.get(key)
-    if pool is None:
-        pool = _POOLS[key] = (_solver_for(fun, events), [])
+    pool_n = prep.pool_n   # (n, pool) of the last n seen with these settings
+    if pool_n[0] == n:
+        pool = pool_n[1]
+    else:
+        key = (fun, events, n, capacity)
+        pool = _POOLS.get(key)
+        if pool is None:
+            pool = _POOLS[key] = (_solver_for(fun, events), [])
+        prep.pool_n = (n, pool)
     solver, free = pool
     slot = free.pop() if free else _Slot(n, n_events, capacity)
     try:
-        if atol_arr is not None or atol_value != slot.atol_value:
-            slot.set_atol(atol_value, atol_arr)
-        if n_events and (direction, terminal) != slot.event_attrs:
-            slot.set_events(direction, terminal)
+        if slot.prep is not prep:
+            slot.set_atol(prep.atol_value, atol_arr)
+            slot.set_events(prep.direction, prep.terminal)
+            slot.prep = prep
         run = slot
         while True:
             try:
                 code, t_final, nfev, n_steps, m, total, ok, out = (
                     solver.integrate_flat(
-                        t0, t1, y0, args, rtol, first, max_step, max_steps,
-                        n_sub, screen, dense, run.fbuf, run.ibuf, capacity))
+                        t0, t1, y0, args, prep.rtol, prep.first,
+                        prep.max_step, prep.max_steps, prep.n_sub,
+                        prep.screen, dense, run.fbuf, run.ibuf, capacity))
             except (NumbaError, TypeError, ValueError) as exc:
                 _diagnose(exc, fun, events, t0, y0, args)
                 raise
@@ -570,8 +545,8 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
             # workspace is not pooled, to keep only small ones alive.
             capacity = int(run.ev_count.max())
             run = _Slot(n, n_events, capacity)
-            run.set_atol(atol_value, atol_arr)
-            run.set_events(direction, terminal)
+            run.set_atol(prep.atol_value, atol_arr)
+            run.set_events(prep.direction, prep.terminal)
         counts = run.ev_count.tolist() if n_events > 1 else None
     finally:
         free.append(slot)
@@ -599,22 +574,112 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
             t_events.append(out[o + start:o + stop])
             y_events.append(states[start:stop])
             start = stop
-    else:
+    elif prep.has_events:
         t_events, y_events = [], []
+    else:
+        t_events = y_events = None
     if dense:
         # Copies for the interpolant, independent of t and y.
         Qs = out[o + total * (n + 1):].reshape(m, n, 4)
         sol = OdeSolution(t.copy(), y.T.copy(), Qs.copy())
     else:
         sol = None
-    if not has_events:
-        t_events = y_events = None
     # _result, written out (a call costs ~0.1 us of a ~10 us solve).
     return OdeResult(t=t, y=y, sol=sol, t_events=t_events, y_events=y_events,
                      nfev=nfev, njev=0, nlu=0,
                      status=code if code >= 0 else -1,
                      message=MESSAGES[code], success=code >= 0, code=code,
                      n_steps=n_steps)
+
+
+class _Prepared:
+    """The validated settings of a call, other than ``t_span``, ``y0`` and
+    ``args``.
+
+    ``key`` holds the arguments they were made from (``None``: not to be
+    reused).  :func:`solve_ivp` keeps the last one and reuses it while the
+    next call's arguments compare equal to ``key``; ``key`` is built only
+    from floats, ints, bools, strings, ``None`` and njit functions (compared
+    by identity), with the types of the two counts added, so that equality
+    means the same validated settings (``max_steps=True`` is refused, while
+    ``True == 1``).  ``pool_n`` is ``(n, pool)`` for the last ``len(y0)``
+    seen with these settings, replaced as one tuple.
+    """
+
+    __slots__ = ("key", "rtol", "warn", "atol_value", "atol_arr", "first",
+                 "max_step", "max_steps", "n_sub", "screen", "dense",
+                 "events", "n_events", "has_events", "direction", "terminal",
+                 "pool_n")
+
+
+# The last _Prepared with a key (None at first: `key == None.key` raises, a
+# miss).
+_LAST = None
+
+
+def _prepare(fun, method, rtol, atol, events, first_step, max_step,
+             max_steps, n_sub, screen_events, dense_output, key):
+    # Validates the settings; raises as solve_ivp documents.
+    if method != "RK45":
+        raise ValueError(f"`method` must be 'RK45' (the only method "
+                         f"implemented), got {method!r}")
+    if type(fun) is not CPUDispatcher and not isinstance(fun, CPUDispatcher):
+        raise TypeError("fun must be a numba.njit function fun(t, y, *args) "
+                        f"returning dy/dt; got {type(fun).__name__}")
+    prep = _Prepared()
+    prep.key = key
+    if type(rtol) is not float:
+        rtol = _as_float(rtol, "rtol")
+    if not 0.0 < rtol < _INF:   # NaN fails
+        raise ValueError(f"`rtol` must be positive and finite, got {rtol}")
+    prep.warn = rtol < RTOL_FLOOR
+    prep.rtol = RTOL_FLOOR if prep.warn else rtol
+    # A scalar atol is kept as a float (a slot's array is filled with it);
+    # an array atol is copied in, once checked (its shape, against len(y0),
+    # on every call).
+    if type(atol) is float:
+        atol_value, atol_arr = atol, None
+    else:
+        atol_value, atol_arr = _as_atol(atol)
+    if not (0.0 < atol_value < _INF if atol_arr is None
+            else _all_positive_finite(atol_arr)):   # NaN fails both
+        raise ValueError("`atol` must be positive and finite")
+    prep.atol_value, prep.atol_arr = atol_value, atol_arr
+
+    if first_step is None:
+        prep.first = 0.0
+    else:
+        first = _as_float(first_step, "first_step")
+        if not (first > 0 and math.isfinite(first)):
+            raise ValueError("`first_step` must be positive.")
+        prep.first = first
+    if type(max_step) is not float:
+        max_step = _as_float(max_step, "max_step")
+    if not max_step > 0:   # also rejects NaN
+        raise ValueError("`max_step` must be positive.")
+    prep.max_step = max_step
+    if type(max_steps) is not int:
+        max_steps = _as_count(max_steps, "max_steps")
+    if max_steps < 1:
+        raise ValueError(f"`max_steps` must be an integer >= 1, got "
+                         f"{max_steps!r}")
+    prep.max_steps = max_steps
+    if type(n_sub) is not int:
+        n_sub = _as_count(n_sub, "n_sub")
+    if n_sub < 1:
+        raise ValueError(f"`n_sub` must be an integer >= 1, got {n_sub!r}")
+    prep.n_sub = n_sub
+    prep.screen = bool(screen_events)
+    prep.dense = bool(dense_output)
+
+    prep.has_events = events is not None
+    if prep.has_events:
+        prep.events, prep.direction, prep.terminal = _validate_events(events)
+    else:
+        prep.events, prep.direction, prep.terminal = (), [], []
+    prep.n_events = len(prep.events)
+    prep.pool_n = (0, None)
+    return prep
 
 
 def _as_state(y0):
