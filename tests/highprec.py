@@ -243,18 +243,19 @@ def H_star(t, law):
     return H
 
 
-def _line_integrands(t, law, H):
-    """Memoised node evaluation: Y -> (F, μY, sqrt(μ²Y² - F²))."""
+def _line_integrands(t, law, H, B=mpf(1) / 2):
+    """Memoised node evaluation: Y -> (F, μY, sqrt(μ²Y² - F²)), on the line
+    from (0, H) with B = B*(H) (1/2 at H*)."""
     memo = {}
 
     def node(Y):
         val = memo.get(Y)
         if val is None:
-            # Eq. 26 with B = 1/2 = B*(H*): the constant (mu(H) - t) H - J(H)/H
-            # vanishes at the fixed point (to working precision), leaving
-            # F = Y t + J(Y)/H; kept, it would be O(10^-dps H) noise that
+            # Eq. 26 with B = B*(H): the constant (mu(H) - t) H - 2B J(H)/H
+            # vanishes by Eq. 28 (to working precision), leaving
+            # F = Y t + 2B J(Y)/H; kept, it would be O(10^-dps H) noise that
             # makes F > mu Y at the tanh-sinh nodes next to Y = 0.
-            F = Y * t + J(Y, law) / H
+            F = Y * t + 2 * B * J(Y, law) / H
             muY = law.mu(Y) * Y
             val = (F, muY, mp.sqrt((muY - F) * (muY + F)))
             memo[Y] = val
@@ -265,7 +266,8 @@ def _line_integrands(t, law, H):
 
 @_hp
 def bagnold_integrals(t, law, H=None):
-    """``X_s``, ``ℓ_s``, ``A_s`` of the Bagnold line (B = 1/2 from (0, H*)).
+    """``X_s``, ``ℓ_s``, ``A_s`` of the Bagnold line (B = 1/2 from (0, H*)),
+    or, given H, of the line from (0, H) with B = B*(H) (Eq. 28).
 
     Returns
     -------
@@ -274,8 +276,11 @@ def bagnold_integrals(t, law, H=None):
         quadrature error estimate, relative).
     """
     if H is None:
-        H = H_star(t, law)
-    node = _line_integrands(t, law, H)
+        H, B = H_star(t, law), mpf(1) / 2
+    else:
+        H = mpf(H)
+        B = B_star(H, t, law)
+    node = _line_integrands(t, law, H, B)
     half = H / 2
     lower = [mpf(0)]
     k = mpf(1)

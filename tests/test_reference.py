@@ -188,6 +188,35 @@ def test_rk45_agrees_with_dop853():
         assert rel(b[k], a[k]) < 1e-8, k
 
 
+@pytest.mark.parametrize("factor", [0.5, 0.9, 1.1, 2.0])
+def test_line_from_any_H_with_B_star_against_mpmath(factor):
+    # Phase 2's first integral F = Y tan θ + 2B J(Y)/H holds on every line with
+    # B = B*(H), not only at H* (it used B = 1/2 and failed, or raised a
+    # math domain error at 2 H*).
+    theta = math.radians(22.6)
+    law = Jop()
+    H = factor * H_star(theta, law)
+    line = bagnold_line(theta, law, rtol=1e-11, H=H, B=B_star(H, theta, law))
+    assert line.status == "ok" and line.success, line.message
+    assert line.first_integral_residual < 1e-9
+    with mp.workdps(30):
+        m = bagnold_integrals(mp.tan(mp.radians(22.6)), MpJop(), H=mp.mpf(H))
+    assert m["err"] < 1e-20
+    for k in ["X_s", "ell_s", "A_s"]:
+        assert rel(line[k], m[k]) < RTOL_VS_MP, k
+
+
+@pytest.mark.parametrize("factor", [0.9, 2.0, 10.0])
+def test_B_other_than_B_star_is_a_failed_status(factor):
+    theta = math.radians(22.6)
+    law = Jop()
+    H = factor * H_star(theta, law)
+    line = bagnold_line(theta, law, rtol=1e-10, H=H, B=0.5)
+    assert line.status == "failed" and not line.success
+    assert "B*(H)" in line.message
+    assert line.first_integral_residual > 1e-4
+
+
 def test_cost_guard():
     line = bagnold_line(math.radians(22.6), Jop(), rtol=1e-10)
     assert line.nfev < 600  # 289 when written

@@ -223,19 +223,28 @@ def _rhs_phase1(s, z, H, t, B, law):
     ]
 
 
-def _phi_eps(u, H, t, law):
-    """``φ = F/Y`` and ``ε = (μY - F)/Y`` at ``Y = H u²`` (B = B*, F = Yt + J/H)."""
+def _phi_eps(u, H, t, law, B=0.5):
+    """``φ = F/Y`` and ``ε = (μY - F)/Y`` at ``Y = H u²`` on the line with
+    ``B = B*(H)``, where the first integral is ``F = Y t + (2B/H) J(Y)``."""
     Y = H * u * u
-    j = -law.J(Y) / (H * Y)  # -J/(HY) >= 0
+    j = -2.0 * B * law.J(Y) / (H * Y)  # -2B J/(HY), >= 0 for B >= 0
     return t - j, law.excess(Y, t) + j
 
 
-def _rhs_phase2(u, w, H, t, law):
+class _FirstIntegralBroken(ArithmeticError):
+    """``μ²Y² - F² < 0`` on phase 2: the line does not follow the first
+    integral it assumes (B differs from B*(H))."""
+
+
+def _rhs_phase2(u, w, H, t, law, B):
     """``d(x, ℓ/H, A/H²)/du`` along the line, ``y = u²``, from the first integral."""
     if u < U_TINY:
         return [0.0, 0.0, 0.0]
-    phi, eps = _phi_eps(u, H, t, law)
-    root = math.sqrt(eps * (eps + 2.0 * phi))
+    phi, eps = _phi_eps(u, H, t, law, B)
+    square = eps * (eps + 2.0 * phi)
+    if not square >= 0.0:
+        raise _FirstIntegralBroken(u)
+    root = math.sqrt(square)
     m = law.mu(H * u * u)
     dx = -2.0 * u * phi / root
     return [dx, -2.0 * u * m / root, u * u * dx]
@@ -259,9 +268,12 @@ def bagnold_line(theta, law, rtol=1e-10, atol=None, method="DOP853", H=None, B=0
     method : str
         solve_ivp method, "DOP853" (default) or "RK45".
     H : float, optional
-        Start depth; default :func:`H_star`.  Phase 2 assumes ``B = B*(H)``.
+        Start depth; default :func:`H_star`.
     B : float
-        B of Eq. 24 in phase 1; 1/2 for the Bagnold line.
+        B of Eq. 24; 1/2 for the Bagnold line.  Phase 2 uses the first
+        integral of the line that reaches the surface, ``B = B*(H)`` (Eq. 28);
+        for another B the result is ``status="failed"``, detected at the
+        phase join before phase 2 runs.
 
     Returns
     -------
@@ -317,20 +329,36 @@ def bagnold_line(theta, law, rtol=1e-10, atol=None, method="DOP853", H=None, B=0
         return out
     x1, y1, a1, l1, ar1 = s1.y[:, -1]
     u1 = math.sqrt(y1)
-    phi1, eps1 = _phi_eps(u1, H, t, law)
+    phi1, eps1 = _phi_eps(u1, H, t, law, B)
     m1 = law.mu(H * y1)
+    # Phase 1 (Eqs. 22-24) against phase 2's first integral at the join: they
+    # agree to the integration error only if B = B*(H).
     residual = abs(math.cos(a1) * m1 - phi1) / m1
+    if not residual <= FIRST_INTEGRAL_TOL * max(rtol, 1e-14):
+        out.update(status="failed", success=False, nfev=s1.nfev,
+                   first_integral_residual=residual,
+                   message=MESSAGES["failed"]
+                   + f" (first-integral misfit {residual:.3g} at the phase join;"
+                   f" B = {B!r}, B*(H) = {B_star(H, theta, law)!r})")
+        return out
 
-    s2 = solve_ivp(
-        _rhs_phase2,
-        (u1, 0.0),
-        [x1, l1, ar1],
-        method=method,
-        rtol=rtol,
-        atol=atol,
-        args=(H, t, law),
-        dense_output=True,
-    )
+    try:
+        s2 = solve_ivp(
+            _rhs_phase2,
+            (u1, 0.0),
+            [x1, l1, ar1],
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            args=(H, t, law, B),
+            dense_output=True,
+        )
+    except _FirstIntegralBroken as exc:
+        out.update(status="failed", success=False, nfev=s1.nfev,
+                   first_integral_residual=residual,
+                   message=MESSAGES["failed"]
+                   + f" (phase 2: mu^2 Y^2 < F^2 at u = {exc.args[0]:.6g})")
+        return out
     if s2.status != 0:
         out.update(status="failed", message=MESSAGES["failed"] + " (phase 2: " + s2.message + ")",
                    success=False, nfev=s1.nfev + s2.nfev)
@@ -340,7 +368,7 @@ def bagnold_line(theta, law, rtol=1e-10, atol=None, method="DOP853", H=None, B=0
     # Trajectory at the solver steps (phase 2 without the repeated start point).
     u = s2.t[1:]
     with np.errstate(invalid="ignore", divide="ignore"):
-        phi, eps = _phi_eps(u, H, t, law)
+        phi, eps = _phi_eps(u, H, t, law, B)
         alpha2 = np.arctan2(np.sqrt(eps * (eps + 2.0 * phi)), phi)
     alpha2[u == 0.0] = math.atan(-surface_slope(theta, law))
     trajectory = {
@@ -351,7 +379,6 @@ def bagnold_line(theta, law, rtol=1e-10, atol=None, method="DOP853", H=None, B=0
         "phase": np.concatenate([np.ones(s1.t.size, int), np.full(u.size, 2)]),
     }
     L = ls / xs
-    status = "ok" if residual <= FIRST_INTEGRAL_TOL * max(rtol, 1e-14) else "failed"
     out.update(
         X_s=H * xs,
         ell_s=H * ls,
@@ -369,10 +396,9 @@ def bagnold_line(theta, law, rtol=1e-10, atol=None, method="DOP853", H=None, B=0
         trajectory=trajectory,
         sol_phase1=s1.sol,
         sol_phase2=s2.sol,
-        status=status,
-        message=MESSAGES[status] if status == "ok"
-        else MESSAGES["failed"] + f" (first-integral misfit {residual:.3g} at the phase join)",
-        success=status == "ok",
+        status="ok",
+        message=MESSAGES["ok"],
+        success=True,
     )
     return out
 
