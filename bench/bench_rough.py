@@ -122,7 +122,7 @@ def main():
     delta = np.empty(1)
     eta = np.empty(1)
     mz.builtin_shoot_many(t, p, rtol * mz.INNER_RTOL_FACTOR, np.array([v_mid]), np.array([z_mid]),
-                          delta, eta)
+                          delta, eta, np.empty(1, np.int64))
     st, xi, et, area, nfev_trace = mz.builtin_xi_t(float(delta[0]), v_mid, t, p,
                                                    rtol * mz.INNER_RTOL_FACTOR)
     (t_trace, _, _, _), = C.timeit_group(

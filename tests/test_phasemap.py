@@ -1,6 +1,7 @@
 """Phase maps: pixel-wise against api.phase_diagram and the scalar kernels; matching field
 against single shootings and the rough-wall solution; files, plots and the CLI."""
 
+import json
 import math
 import os
 
@@ -12,6 +13,7 @@ from granflow_fast import cli
 from granflow_fast import phasemap as pm
 from granflow_fast.physics import characteristics as ch
 from granflow_fast.physics import matching as mz
+from granflow_fast.physics import phasemap as kp
 
 P = gf.JopLaw().params
 
@@ -133,8 +135,12 @@ def test_field_pixels_equal_single_shootings(field):
             v = math.exp(psi)
             d = np.full(1, np.nan)
             e = np.empty(1)
-            mz.builtin_shoot_many(t, P, field["rtol"], np.array([v]), np.array([z]), d, e)
+            st = np.empty(1, dtype=np.int64)
+            mz.builtin_shoot_many(t, P, field["rtol"], np.array([v]), np.array([z]), d, e, st)
+            want_code = {ch.OK: 0, mz.NO_TANGENCY: 1, mz.SHOOT_FAILED: 2}[st[0]]
+            assert field["code"][i, j] == want_code
             if math.isnan(d[0]):
+                assert st[0] != ch.OK
                 assert math.isnan(field["dpsi_dlnh"][i, j])
                 continue
             assert field["delta"][i, j] == d[0]
@@ -159,6 +165,7 @@ def test_field_is_tangent_to_the_rough_wall_solution(field):
     assert -1e-3 < near[0] < 0.0 and near[1] == pytest.approx(10 * near[0], rel=0.05)
     m = pm.matching_field(22.6, z=[zb - 0.3], psi=[field["psi_star"]], solution=False)
     assert np.isnan(m["dpsi_dlnh"][0, 0])
+    assert pm.FIELD[m["code"][0, 0]] == "no_tangency"
 
 
 def test_no_tangency_is_nan():
@@ -166,6 +173,15 @@ def test_no_tangency_is_nan():
     ps = pm.psi_star(22.6)
     m = pm.matching_field(22.6, z=[-2.6], psi=[ps + 0.6], solution=False)
     assert np.isnan(m["dpsi_dlnh"]).all() and np.isnan(m["delta"]).all()
+    assert (m["code"] == 1).all() and pm.FIELD[1] == "no_tangency"
+
+
+def test_field_codes_match_the_values(field):
+    # code 0 exactly where the field is finite; the default field holds both kinds
+    assert field["code"].dtype == np.int8
+    np.testing.assert_array_equal(field["code"] == 0, np.isfinite(field["dpsi_dlnh"]))
+    np.testing.assert_array_equal(field["code"] == 0, np.isfinite(field["delta"]))
+    assert set(np.unique(field["code"])) <= set(pm.FIELD)
 
 
 def test_field_threads(field):
@@ -202,9 +218,17 @@ def test_cli_phase_map(tmp_path, capsys):
     assert m["dpsi_dlnh"].shape == (16, 8) and png.stat().st_size > 0
     assert m["theta_deg"][0] == 21.0 + 11.0 / 32 and m["psi"][-1] == 2.0 - 5.0 / 16
     f_out = tmp_path / "f.npz"
+    capsys.readouterr()
     assert cli.main(["phase", "--matching", "--theta", "22.6", "--res", "6", "--out",
                      os.fspath(f_out), "--json"]) == 0
-    assert pm.load_map(f_out)["kind"] == "matching"
+    f = pm.load_map(f_out)
+    assert f["kind"] == "matching"
+    summary = json.loads(capsys.readouterr().out)
+    codes, counts = np.unique(f["code"], return_counts=True)
+    assert summary["pixels_by_code"] == {pm.FIELD[int(c)]: int(n)
+                                         for c, n in zip(codes, counts)}
+    assert summary["no_tangency_pixels"] == int(np.count_nonzero(f["code"] == 1)) > 0
+    assert summary["shoot_failed_pixels"] == 0
 
 
 def test_cli_fig4_still_works(tmp_path, capsys):
@@ -226,3 +250,31 @@ def test_cli_phase_bad_input_exit_2(argv, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("granflow") and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_a_failed_shooting_is_not_reported_as_no_tangency():
+    # A shooting that cannot run (non-finite v or z, which the Python layer refuses)
+    # ends SHOOT_FAILED; the pixel says so instead of passing for "no tangency".
+    t = math.tan(math.radians(22.6))
+    addr = kp.SHOOT_MANY.address()
+    for v, z, want in ((math.nan, -2.0, kp.FIELD_SHOOT_FAILED),
+                       (0.1, math.nan, kp.FIELD_SHOOT_FAILED),
+                       (0.1, -50.0, kp.FIELD_NO_TANGENCY)):
+        dpsi, delta, code = kp.matching_pixel(addr, t, P, 1e-8, v, z, np.empty(1),
+                                              np.empty(1), np.empty(1), np.empty(1),
+                                              np.empty(1, dtype=np.int64))
+        assert code == want and math.isnan(dpsi) and math.isnan(delta)
+
+
+def test_plot_marks_failed_shootings(field, tmp_path):
+    f = dict(field)
+    f["code"] = field["code"].copy()
+    f["dpsi_dlnh"] = field["dpsi_dlnh"].copy()
+    f["code"][3, 4] = kp.FIELD_SHOOT_FAILED
+    f["dpsi_dlnh"][3, 4] = np.nan
+    path = tmp_path / "field.png"
+    pm.plot_matching_field(f, path)
+    assert path.stat().st_size > 10_000
+    old = {k: v for k, v in field.items() if k != "code"}   # a file from before the codes
+    pm.plot_matching_field(old, tmp_path / "old.png")
+    assert (tmp_path / "old.png").stat().st_size > 10_000

@@ -407,7 +407,7 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
         eta_t = np.empty_like(z_s)
         shoot_many = mz.builtin_shoot_many if builtin else law.matching.shoot_many
         shoot_many(tan_theta, p, rtol * mz.INNER_RTOL_FACTOR, np.ascontiguousarray(v_s),
-                   np.ascontiguousarray(z_s), delta, eta_t)
+                   np.ascontiguousarray(z_s), delta, eta_t, np.empty(z_s.size, np.int64))
         extra["wall_y"] = h_m * eta_t
         extra["wall_w"] = w_m
     return res.ChannelResult(
@@ -566,7 +566,8 @@ def velocity_field(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=N
     delta = np.empty_like(zs)
     eta_t = np.empty_like(zs)
     shoot_many = mz.builtin_shoot_many if builtin else law.matching.shoot_many
-    shoot_many(t, p, rtol_in, vs, np.ascontiguousarray(zs), delta, eta_t)
+    shoot_many(t, p, rtol_in, vs, np.ascontiguousarray(zs), delta, eta_t,
+               np.empty(zs.size, np.int64))
     hmax_line = None
     for h, v, d in zip(hs, vs, delta):
         if not math.isfinite(d):

@@ -444,7 +444,10 @@ def _cmd_phase_map(ns):
         summary["theta_range"] = [float(m["theta_deg"][0]), float(m["theta_deg"][-1])]
         summary["psi_range"] = [float(m["psi"][0]), float(m["psi"][-1])]
     else:
-        summary["no_tangency_pixels"] = int(np.count_nonzero(~np.isfinite(m["dpsi_dlnh"])))
+        codes, counts = np.unique(m["code"], return_counts=True)
+        summary["pixels_by_code"] = {pm.FIELD[int(c)]: int(n) for c, n in zip(codes, counts)}
+        summary["no_tangency_pixels"] = summary["pixels_by_code"].get("no_tangency", 0)
+        summary["shoot_failed_pixels"] = summary["pixels_by_code"].get("shoot_failed", 0)
         summary["theta_deg"] = m["theta_deg"]
     if ns.json:
         print(json.dumps(summary))
@@ -457,7 +460,8 @@ def _cmd_phase_map(ns):
         else:
             print(f"matching ODE direction field at theta = {m['theta_deg']:g} deg: "
                   f"{m['z'].size} x {m['psi'].size} shootings in {m['seconds']:.2f} s; "
-                  f"{summary['no_tangency_pixels']} without wall tangency")
+                  f"{summary['no_tangency_pixels']} without wall tangency, "
+                  f"{summary['shoot_failed_pixels']} failed shootings")
         for path, what in ((ns.out, "map"), (ns.plot, "plot")):
             if path:
                 print(f"{what} written to {path}")

@@ -32,6 +32,9 @@ from .rheology import CustomLaw
 PIXEL = {kp.REACHED: "reached_surface", kp.NO_SOLUTION: "no_solution",
          kp.TRACE_FAILED: "trace_failed", kp.TANGENT: "tangent", kp.NOT_FINITE: "not_finite",
          kp.NOT_TRACED: "not_traced"}
+#: Pixel codes of :func:`matching_field` (``code``).
+FIELD = {kp.FIELD_OK: "ok", kp.FIELD_NO_TANGENCY: "no_tangency",
+         kp.FIELD_SHOOT_FAILED: "shoot_failed"}
 
 #: Tolerance of the per-pixel B* traces.  ξ_s is then within ~1e-6 relative of a trace at
 #: 1e-10 (tests/test_phasemap.py), and 1024 x 1024 pixels take ~4 s on two cores
@@ -232,6 +235,7 @@ def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RE
     dict
         ``z`` (n_z,), ``psi`` (n_psi,), ``dpsi_dlnh`` and ``delta`` (n_z, n_psi; NaN where
         no iso-line from that depth is tangent to the wall, or the shooting failed),
+        ``code`` (n_z, n_psi, int8, :data:`FIELD`: which of the two, 0 where finite),
         ``psi_star``, and with ``solution``: ``solution_z``, ``solution_psi`` (the axis
         profile ψ(ln h/a)), ``z_bagnold``, ``z_max``; ``kind`` = "matching".
     """
@@ -261,14 +265,15 @@ def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RE
     t = math.tan(math.radians(theta_deg))
     dpsi = np.empty((z.size, psi.size))
     delta = np.empty_like(dpsi)
+    code = np.empty(dpsi.shape, dtype=np.int64)
     a_s = kp.SHOOT_MANY.address()
     p = np.ascontiguousarray(law.params, dtype=float)
     with numba_threads(threads):
         t0 = time.perf_counter()
-        kp.matching_field(a_s, t, p, rtol, z, psi, dpsi, delta, threads)
+        kp.matching_field(a_s, t, p, rtol, z, psi, dpsi, delta, code, threads)
         seconds = time.perf_counter() - t0
     res_ = {"kind": "matching", "theta_deg": theta_deg, "z": z, "psi": psi, "dpsi_dlnh": dpsi,
-            "delta": delta, "psi_star": ps, "law_params": p.copy(), "law": repr(law),
+            "delta": delta, "code": code.astype(np.int8), "psi_star": ps, "law_params": p.copy(), "law": repr(law),
             "rtol": rtol, "threads": threads, "seconds": seconds}
     if solution:
         h = sol.profile_h / sol.half_width
@@ -406,9 +411,17 @@ def plot_matching_field(f, path):
     ax.quiver(Z, P, u / nrm * sx * frac, w / nrm * sy * frac, angles="xy", scale_units="xy",
               scale=1.0, color="k", alpha=0.6, width=0.002, headwidth=3, pivot="mid")
     handles = []
-    h = _hatch(ax, z, psi, ~np.isfinite(d.T), "no wall tangency (or shooting failed)")
+    # files written before the codes existed have none: NaN then means either
+    code = f.get("code")
+    no_tangency = ~np.isfinite(d) if code is None else code == kp.FIELD_NO_TANGENCY
+    h = _hatch(ax, z, psi, no_tangency.T, "no wall tangency" if code is not None
+               else "no wall tangency (or shooting failed)")
     if h is not None:
         handles.append(h)
+    if code is not None and np.any(code == kp.FIELD_SHOOT_FAILED):
+        iz, ip = np.nonzero(code == kp.FIELD_SHOOT_FAILED)
+        handles.append(ax.scatter(z[iz], psi[ip], marker="x", color="m", s=14, zorder=4,
+                                  label=f"shooting failed ({iz.size} pixels)"))
     handles.append(ax.axhline(f["psi_star"], color="0.3", ls=":", lw=1.2,
                               label=f"Bagnold fixed point ψ* = {f['psi_star']:.4f}"))
     if "solution_z" in f:

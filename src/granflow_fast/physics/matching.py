@@ -292,13 +292,18 @@ def make_matching(K):
                 int(counters[1]), zs, ys, Qs)
 
     @njit(cache=False, error_model="numpy")
-    def shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out):
-        """Shoot at each ``(v, z)``: δ and the tangency depth ``η_t = y_t/h`` (for profiles)."""
+    def shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_out):
+        """Shoot at each ``(v, z)``: δ and the tangency depth ``η_t = y_t/h`` (for profiles).
+
+        ``status_out[i]`` is ``ch.OK``, ``NO_TANGENCY`` (no iso-line from this depth is
+        tangent to the wall) or ``SHOOT_FAILED``; δ and η_t are NaN unless ``ch.OK``.
+        """
         tw = K.workspaces()
         guess = np.array([0.0, 0.0])
         out = np.zeros(4)
         for i in range(vs.shape[0]):
             st, d = shoot(max(vs[i], 0.0), zs[i], tan_theta, p, rtol, tw, guess, out)
+            status_out[i] = st
             delta_out[i] = d if st == ch.OK else math.nan
             eta_out[i] = (out[1] if d > 0.0 else 0.0) if st == ch.OK else math.nan
 
@@ -318,8 +323,8 @@ _shoot_many = BUILTIN.shoot_many
 
 
 @njit(cache=True, error_model="numpy")
-def builtin_shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out):
-    _shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out)
+def builtin_shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_out):
+    _shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_out)
 
 
 _xi_t = BUILTIN.xi_t

@@ -15,6 +15,11 @@ Pixel codes of the (θ, ψ) map (``PIXEL`` in :mod:`granflow_fast.phasemap`):
   (should not happen for a B* line, whose first integral vanishes at the surface);
 * ``NOT_FINITE`` (4): B* or B_max is not finite at this (θ, ψ);
 * ``NOT_TRACED`` (5): the map was asked for without traces.
+
+Pixel codes of the matching field (``FIELD`` in :mod:`granflow_fast.phasemap`):
+``FIELD_OK`` (0), ``FIELD_NO_TANGENCY`` (1): no iso-line from this depth is tangent to
+the wall, ``FIELD_SHOOT_FAILED`` (2): the shooting did not converge (dψ/d ln h and δ are
+NaN for both).
 """
 
 from __future__ import annotations
@@ -35,6 +40,10 @@ TANGENT = 3
 NOT_FINITE = 4
 NOT_TRACED = 5
 
+FIELD_OK = 0
+FIELD_NO_TANGENCY = 1
+FIELD_SHOOT_FAILED = 2
+
 _arr = types.float64[::1]
 #: builtin_trace_line(tan θ, B, H, c0, p, rtol, eta_switch) -> (status, kind, ξ, η, ℓ, area, nfev)
 TRACE_LINE = NativeFunction(
@@ -43,9 +52,10 @@ TRACE_LINE = NativeFunction(
 #: builtin_H_star(tan θ, p) -> (H*, status)
 H_STAR = NativeFunction(ch.builtin_H_star, (types.float64, _arr),
                         types.Tuple((types.float64, types.int64)))
-#: builtin_shoot_many(tan θ, p, rtol, vs, zs, delta_out, eta_out) -> None
+#: builtin_shoot_many(tan θ, p, rtol, vs, zs, delta_out, eta_out, status_out) -> None
 SHOOT_MANY = NativeFunction(mz.builtin_shoot_many,
-                            (types.float64, _arr, types.float64, _arr, _arr, _arr, _arr),
+                            (types.float64, _arr, types.float64, _arr, _arr, _arr, _arr,
+                             types.int64[::1]),
                             types.none)
 _call_trace = TRACE_LINE.call
 _call_H_star = H_STAR.call
@@ -114,26 +124,32 @@ def theta_psi_map(addr_trace, addr_H_star, tan_theta, psi, p, rtol, trace, dpsi,
 
 
 @njit(cache=True, error_model="numpy")
-def matching_pixel(addr_shoot, tan_theta, p, rtol, v, z, vs, zs, ds, es):
-    """dψ/d ln h = β/v - 1/2 of the matching ODE at (z = ln h/a, v = e^ψ), and δ.
+def matching_pixel(addr_shoot, tan_theta, p, rtol, v, z, vs, zs, ds, es, ss):
+    """dψ/d ln h = β/v - 1/2 of the matching ODE at (z = ln h/a, v = e^ψ), δ, and the code.
 
-    One independent wall-tangency shooting (no previous root): NaN where no iso-line from
-    this depth can be tangent to the wall at x = a, or where the shooting fails.
+    One independent wall-tangency shooting (no previous root).  The code is
+    ``FIELD_OK``, ``FIELD_NO_TANGENCY`` (no iso-line from this depth is tangent to the
+    wall at x = a) or ``FIELD_SHOOT_FAILED``; dψ/d ln h and δ are NaN unless ``FIELD_OK``.
     """
     vs[0] = v
     zs[0] = z
     ds[0] = math.nan
-    _call_shoot_many(addr_shoot, (tan_theta, p, rtol, vs, zs, ds, es))
+    ss[0] = mz.SHOOT_FAILED
+    _call_shoot_many(addr_shoot, (tan_theta, p, rtol, vs, zs, ds, es, ss))
     delta = ds[0]
-    if not math.isfinite(delta):
-        return math.nan, math.nan
+    if ss[0] == mz.NO_TANGENCY:
+        return math.nan, math.nan, FIELD_NO_TANGENCY
     beta = _beta_star(v, tan_theta, p) - delta
-    return beta / v - 0.5, delta
+    dpsi = beta / v - 0.5
+    if ss[0] != ch.OK or not math.isfinite(dpsi):
+        return math.nan, math.nan, FIELD_SHOOT_FAILED
+    return dpsi, delta, FIELD_OK
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def matching_field(addr_shoot, tan_theta, p, rtol, z, psi, dpsi, delta, nt):
-    """Direction field of ``dψ/d ln h = β(ψ, h)/v - 1/2`` on rows ``z[i]`` × columns ``psi[j]``."""
+def matching_field(addr_shoot, tan_theta, p, rtol, z, psi, dpsi, delta, code, nt):
+    """Direction field of ``dψ/d ln h = β(ψ, h)/v - 1/2`` on rows ``z[i]`` × columns ``psi[j]``,
+    with the pixel codes of :func:`matching_pixel`."""
     n = z.shape[0]
     counter = np.zeros(1, dtype=np.int64)
     for lane in prange(nt):
@@ -141,11 +157,11 @@ def matching_field(addr_shoot, tan_theta, p, rtol, z, psi, dpsi, delta, nt):
         zs = np.empty(1)
         ds = np.empty(1)
         es = np.empty(1)
+        ss = np.empty(1, dtype=np.int64)
         while True:
             i = fetch_add(counter, 0, 1)
             if i >= n:
                 break
             for j in range(psi.shape[0]):
-                dpsi[i, j], delta[i, j] = matching_pixel(addr_shoot, tan_theta, p, rtol,
-                                                         math.exp(psi[j]), z[i], vs, zs, ds,
-                                                         es)
+                dpsi[i, j], delta[i, j], code[i, j] = matching_pixel(
+                    addr_shoot, tan_theta, p, rtol, math.exp(psi[j]), z[i], vs, zs, ds, es, ss)
