@@ -596,14 +596,18 @@ class _Prepared:
     """The validated settings of a call, other than ``t_span``, ``y0`` and
     ``args``.
 
-    ``key`` holds the arguments they were made from (``None``: not to be
-    reused).  :func:`solve_ivp` keeps the last one and reuses it while the
-    next call's arguments compare equal to ``key``; ``key`` is built only
-    from floats, ints, bools, strings, ``None`` and njit functions (compared
-    by identity), with the types of the two counts added, so that equality
-    means the same validated settings (``max_steps=True`` is refused, while
-    ``True == 1``).  ``pool_n`` is ``(n, pool)`` for the last ``len(y0)``
-    seen with these settings, replaced as one tuple.
+    ``key`` holds the arguments they were made from, as passed (``None``:
+    not to be reused).  :func:`solve_ivp` keeps the last one and reuses it
+    while the next call's arguments compare equal to ``key``.  It is built
+    only when ``rtol`` and ``atol`` are floats and ``events`` is ``None`` or
+    one njit function (compared by identity, its ``direction`` and
+    ``terminal`` included); for the values that validation accepts
+    (numbers, bools, ``None``, strings), equal arguments give equal
+    validated settings, except that ``True == 1``: the types of the two
+    counts are in the key too, so ``max_steps=True`` is still refused.  An
+    argument whose ``==`` does not give a bool makes the comparison a miss.
+    ``pool_n`` is ``(n, pool)`` for the last ``len(y0)`` seen with these
+    settings, replaced as one tuple.
     """
 
     __slots__ = ("key", "rtol", "warn", "atol_value", "atol_arr", "first",
