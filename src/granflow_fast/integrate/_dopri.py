@@ -351,7 +351,7 @@ def flat_views(fbuf, ibuf, n, n_events, ev_capacity):
     """A :data:`Workspace` and the event settings as views of two buffers.
 
     One float64 and one int64 array cost far less to pass from Python than
-    the 18 arrays of a ``Workspace`` (numba unboxes each argument array on
+    the 19 arrays of a ``Workspace`` (numba unboxes each argument array on
     every call: ~0.1 us each, ~2.5 us for the namedtuple, measured).
 
     Parameters

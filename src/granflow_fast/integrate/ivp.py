@@ -191,18 +191,16 @@ class _Slot:
     ``direction`` and ``terminal`` the buffers hold (the caller writes them
     only when it has another one)."""
 
-    __slots__ = ("fbuf", "ibuf", "capacity", "atol", "direction", "terminal",
-                 "ev_count", "info_i", "prep")
+    __slots__ = ("fbuf", "ibuf", "atol", "direction", "terminal", "ev_count",
+                 "prep")
 
     def __init__(self, n, n_events, capacity):
         n_float, n_int = _dopri.flat_sizes(n, n_events, capacity)
         self.fbuf = np.zeros(n_float)
         self.ibuf = np.zeros(n_int, dtype=np.int64)
-        self.capacity = capacity
         ws, self.atol, self.direction, self.terminal = _dopri.flat_views(
             self.fbuf, self.ibuf, n, n_events, capacity)
         self.ev_count = ws.ev_count
-        self.info_i = ws.info_i
         self.prep = None
 
     def set_atol(self, value, array):
