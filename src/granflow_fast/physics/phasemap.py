@@ -136,11 +136,10 @@ def matching_pixel(addr_shoot, tan_theta, p, rtol, v, z, vs, zs, ds, es, ss):
     ds[0] = math.nan
     ss[0] = mz.SHOOT_FAILED
     _call_shoot_many(addr_shoot, (tan_theta, p, rtol, vs, zs, ds, es, ss))
-    delta = ds[0]
     if ss[0] == mz.NO_TANGENCY:
         return math.nan, math.nan, FIELD_NO_TANGENCY
-    beta = _beta_star(v, tan_theta, p) - delta
-    dpsi = beta / v - 0.5
+    delta = ds[0]
+    dpsi = (_beta_star(v, tan_theta, p) - delta) / v - 0.5
     if ss[0] != ch.OK or not math.isfinite(dpsi):
         return math.nan, math.nan, FIELD_SHOOT_FAILED
     return dpsi, delta, FIELD_OK
