@@ -137,3 +137,57 @@ def test_equal_settings_are_validated_once(monkeypatch):
     osc(rtol=1e-7, atol=np.full(2, 1e-9))   # an array: validated each time
     osc(rtol=1e-7, atol=np.full(2, 1e-9))
     assert len(calls) == 4
+
+
+def _spy_entry(prep, calls):
+    # Replace the kept entry point by a wrapper that counts its calls.
+    types, entry = prep.entry
+
+    def spy(*a):
+        calls.append(a[3])
+        return entry(*a)
+
+    prep.entry = (types, spy)
+
+
+def test_the_compiled_entry_point_is_kept_per_argument_types():
+    from granflow_fast.integrate import ivp
+    opts = dict(rtol=1e-8, atol=1e-10, events=P.osc_position)
+    first = osc(**opts)
+    prep = ivp._LAST
+    assert prep.entry[0] == (float,) and prep.entry[1] is not None
+    calls = []
+    _spy_entry(prep, calls)
+    again = osc(**opts)
+    assert calls == [(OMEGA,)]
+    for field in ("t", "y"):
+        np.testing.assert_array_equal(again[field], first[field])
+    np.testing.assert_array_equal(again.t_events[0], first.t_events[0])
+    # np.float64 is another Python type (the same numba type): the
+    # dispatcher is used and the entry kept is for np.float64 args.
+    res = solve_ivp(P.oscillator, SPAN, Y0, args=(np.float64(OMEGA),),
+                    **opts)
+    assert len(calls) == 1 and prep.entry[0] == (np.float64,)
+    np.testing.assert_array_equal(res.y, first.y)
+    # Back to a float: the dispatcher again, same answer.
+    np.testing.assert_array_equal(osc(**opts).y, first.y)
+    assert prep.entry[0] == (float,)
+
+
+def test_array_args_always_take_the_dispatcher():
+    from granflow_fast.integrate import ivp
+    M = np.array([[0.0, 1.0], [-4.0, 0.0]])
+    for _ in range(2):
+        res = solve_ivp(P.linear, (0.0, 1.0), Y0, args=(M,), rtol=1e-9,
+                        atol=1e-12)
+        np.testing.assert_allclose(res.y[:, -1], [math.cos(2.0),
+                                                  -2.0 * math.sin(2.0)],
+                                   atol=1e-7)
+        assert ivp._LAST.entry == (None, None)
+
+
+def test_python_ints_beyond_int64_are_not_given_the_int64_entry():
+    from granflow_fast.integrate import ivp
+    assert ivp._ints_fit((1.0, 2 ** 63 - 1, -2 ** 63, True))
+    assert not ivp._ints_fit((2 ** 63,))
+    assert not ivp._ints_fit((1.0, -2 ** 63 - 1))

@@ -19,7 +19,7 @@ import re
 import warnings
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof
 from numba.core.errors import NumbaError
 from numba.core.registry import CPUDispatcher
 
@@ -64,6 +64,7 @@ _POOLS = {}
 _FLOAT64 = np.dtype(np.float64)
 _NDARRAY = np.ndarray
 _INF = math.inf
+_STRIDES_1D = (8,)
 Y0_NOT_FINITE = "`y0` must be finite (no NaN or inf)"
 _ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*m")
 
@@ -428,7 +429,7 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     Examples
     --------
     >>> import numpy as np
-    >>> from numba import njit
+    >>> from numba import njit, typeof
     >>> @njit
     ... def decay(t, y, k):
     ...     return -k * y
@@ -467,9 +468,10 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
                       f"Setting `rtol = np.maximum(rtol, {RTOL_FLOOR})`.",
                       stacklevel=2)
 
-    if (type(t_span) is tuple and len(t_span) == 2
-            and type(t_span[0]) is float and type(t_span[1]) is float):
+    if type(t_span) is tuple and len(t_span) == 2:
         t0, t1 = t_span
+        if type(t0) is not float or type(t1) is not float:
+            t0, t1 = _as_span(t_span)
     else:
         t0, t1 = _as_span(t_span)
     if not (-_INF < t0 < _INF and -_INF < t1 < _INF):
@@ -479,10 +481,11 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
 
     # What np.ascontiguousarray(y0, dtype=float64) would return unchanged.
     # Finiteness is checked by the kernel (before fun is called).
+    # (Strides (8,): 1-D and contiguous.)
     if not (type(y0) is _NDARRAY and y0.dtype is _FLOAT64
-            and y0.ndim == 1 and y0.size and y0.strides[0] == 8):
+            and y0.strides == _STRIDES_1D and len(y0)):
         y0 = _as_state(y0)
-    n = y0.size
+    n = len(y0)
     atol_arr = prep.atol_arr
     if atol_arr is not None and atol_arr.shape != (n,):
         raise ValueError(f"`atol` has wrong shape {atol_arr.shape}: "
@@ -527,16 +530,33 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
             slot.set_events(prep.direction, prep.terminal)
             slot.prep = prep
         run = slot
+        # The compiled entry point for these argument types, if the last
+        # call with these settings had args of the same (value-free) types;
+        # else the dispatcher, which types every argument (~0.07 us each).
+        args_types = (type(args[0]),) if len(args) == 1 else tuple(
+            map(type, args))
+        entry_types, kernel = prep.entry   # one tuple: read atomically
+        if args_types != entry_types or (int in args_types
+                                         and not _ints_fit(args)):
+            kernel = None
         while True:
             try:
                 code, t_final, nfev, n_steps, m, total, ok, out = (
-                    solver.integrate_flat(
+                    (kernel or solver.integrate_flat)(
                         t0, t1, y0, args, prep.rtol, prep.first,
                         prep.max_step, prep.max_steps, prep.n_sub,
                         prep.screen, dense, run.fbuf, run.ibuf, capacity))
             except (NumbaError, TypeError, ValueError) as exc:
                 _diagnose(exc, fun, events, t0, y0, args)
                 raise
+            if kernel is None and prep.key is not None:
+                _remember_entry(prep, solver.integrate_flat, args_types, (
+                    t0, t1, y0, args, prep.rtol, prep.first, prep.max_step,
+                    prep.max_steps, prep.n_sub, prep.screen, dense,
+                    run.fbuf, run.ibuf, capacity))
+                entry_types, kernel = prep.entry
+                if args_types != entry_types:
+                    kernel = None
             if code != EVENT_OVERFLOW:
                 break
             # Rerun (deterministic) with room for every occurrence; this
@@ -605,13 +625,16 @@ class _Prepared:
     counts are in the key too, so ``max_steps=True`` is still refused.  An
     argument whose ``==`` does not give a bool makes the comparison a miss.
     ``pool_n`` is ``(n, pool)`` for the last ``len(y0)`` seen with these
-    settings, replaced as one tuple.
+    settings, replaced as one tuple.  ``entry`` is ``(types, entry_point)``:
+    the compiled entry point of ``integrate_flat`` that the dispatcher chose
+    for ``args`` whose element types are ``types`` (see
+    :func:`_remember_entry`), also replaced as one tuple.
     """
 
     __slots__ = ("key", "rtol", "warn", "atol_value", "atol_arr", "first",
                  "max_step", "max_steps", "n_sub", "screen", "dense",
                  "events", "n_events", "has_events", "direction", "terminal",
-                 "pool_n")
+                 "pool_n", "entry")
 
 
 # The last _Prepared with a key (None at first: `key == None.key` raises, a
@@ -681,7 +704,52 @@ def _prepare(fun, method, rtol, atol, events, first_step, max_step,
         prep.events, prep.direction, prep.terminal = (), [], []
     prep.n_events = len(prep.events)
     prep.pool_n = (0, None)
+    prep.entry = (None, None)
     return prep
+
+
+# Types of `args` elements whose numba type does not depend on the value
+# (a Python int is int64 or uint64 by value: see _ints_fit).
+_VALUE_FREE_TYPES = frozenset((float, bool, int, complex, np.float64,
+                               np.float32, np.int64, np.int32, np.int16,
+                               np.int8, np.uint64, np.uint32, np.uint16,
+                               np.uint8, np.bool_, np.complex128))
+_INT64_MIN = -2 ** 63
+_INT64_END = 2 ** 63
+
+
+def _ints_fit(args):
+    # Every Python int of args is an int64 (numba types larger ones uint64).
+    for a in args:
+        if type(a) is int and not _INT64_MIN <= a < _INT64_END:
+            return False
+    return True
+
+
+def _remember_entry(prep, dispatcher, args_types, call_args):
+    # After a dispatcher call, keep the compiled entry point it used, for
+    # calls whose args have the same types: skipping the dispatcher's typing
+    # saves ~1 us of a ~8 us short solve.  Only when the numba type of every
+    # argument follows from the Python types that solve_ivp checks on its
+    # fast path (t0, t1 float; y0 a C-contiguous float64 1-D array, which the
+    # kernel only reads, so its writeable and aligned flags do not matter;
+    # the rest are settings of prep and our own buffers).
+    if not (all(t in _VALUE_FREE_TYPES for t in args_types)
+            and _ints_fit(call_args[3])
+            and type(call_args[0]) is float and type(call_args[1]) is float):
+        return
+    y0 = call_args[2]
+    if not (type(y0) is _NDARRAY and y0.dtype is _FLOAT64
+            and y0.strides == _STRIDES_1D):
+        return
+    try:
+        sig = tuple(typeof(a) for a in call_args)
+        compiled = dispatcher.overloads.get(sig)
+    except Exception:   # numba internals changed: keep the dispatcher
+        return
+    entry = getattr(compiled, "entry_point", None)
+    if entry is not None:
+        prep.entry = (args_types, entry)
 
 
 def _as_state(y0):
