@@ -72,6 +72,13 @@ def main():
     t = time.perf_counter()
     run()
     out["kernel_warm"] = time.perf_counter() - t
+    # Entry points loaded from numba's cache (integrate/_closure_cache.py)
+    # rather than compiled, in this process.
+    hits = 0
+    for solver in list(getattr(integrate.ivp, "_SOLVERS", {}).values()) + [S]:
+        for kernel in (solver.integrate_flat, solver.integrate):
+            hits += sum(kernel.stats.cache_hits.values())
+    out["closure_cache_hits"] = hits
     print(json.dumps(out))
 
 

@@ -35,10 +35,11 @@ CHILD = str(C.BENCH_DIR / "_startup_child.py")
 MODES = ("cold", "warm", "warm 2")
 #: What "no new cache file in a warm run" means for each part.
 NO_NEW_FILES = {
-    "integrator": ". That does not prove that everything came from the cache: functions "
-                  "built with `cache=False` (the `make_solver` closures behind `solve_ivp` "
-                  "and a Python call of `S.integrate`) are compiled in every process without "
-                  "leaving files, and the warm first-call times above are that compilation.",
+    "integrator": ". The benchmark problems are module-level `@njit(cache=True)` functions, "
+                  "so the `make_solver` entry points behind `solve_ivp` and `S.integrate` are "
+                  "cached under a key of those functions' identity "
+                  "(`src/granflow_fast/integrate/_closure_cache.py`): see the row of entry points "
+                  "loaded from the cache.",
     "physics": " (the physics kernels call the closures from module-level `cache=True` "
                "functions, which are cached together with them).",
 }
@@ -107,6 +108,8 @@ def report(integ, phys, info):
                            "`make_solver` + first `S.integrate` (a) from Python (after the "
                            "above)"),
                           ("kernel_warm", "`S.integrate` (a) again"),
+                          ("closure_cache_hits",
+                           "integrator entry points loaded from numba's cache (of 3)"),
                           ("process_wall", "whole child process (wall)"),
                           ("cache_files", "files in the cache dir after the run")]), ""]
     out += ["### Physics API (`solve_channel(22.6, wall='no-slip')`)", "",

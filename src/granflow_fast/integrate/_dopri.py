@@ -12,10 +12,12 @@ argument makes the caller uncachable ("dynamic globals").  A jitted function
 that calls ``fun`` as a *free variable* has neither problem.  So
 :func:`make_solver` builds the kernels as closures over ``fun`` and the event
 functions, and a module-level ``@njit(cache=True)`` caller of those closures
-is cached as a whole.  The closures' own entry points, called directly from
-Python, are compiled again in each new process: their cache key hashes the
-pickled dispatchers they close over, which differ between processes, so they
-are not cached at all (``CACHE_CLOSURES``).
+is cached as a whole.  numba's own cache key for a closure hashes the
+pickled dispatchers it closes over, which differ between processes, so the
+closures are not given ``cache=True`` (``CACHE_CLOSURES``); instead the entry
+points called from Python get a cache keyed on the identity of ``fun`` and
+the events, when those are module-level ``@njit(cache=True)`` functions
+(:mod:`._closure_cache`).  Otherwise they are compiled in each process.
 
 numba does not track dependencies across modules: a cached caller keeps the
 integrator it was compiled with until its own file changes or its cache is
@@ -47,6 +49,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from . import _closure_cache
 from .._numerics.roots import brent_step
 from .tableau import A, B, C, E, P, ERROR_ESTIMATOR_ORDER
 
@@ -80,12 +83,13 @@ ROOT_MAX_ITER = 200
 # non-finite trials (step cut by 0.2**10 ~ 1e-7) the derivative itself is
 # taken to be non-finite and the integration stops with NON_FINITE.
 NONFINITE_MAX_RETRIES = 10
-# numba's cache for the closures built by make_solver.  Off on purpose: their
-# cache key hashes the pickled dispatchers they close over, which differ in
-# every process, so an entry is never found again, and with cache=True every
-# process that compiles them (e.g. each solve_ivp session) writes ~1 MB of new,
-# dead cache files (measured).  A module-level @njit(cache=True) caller of the
-# closures is cached and reloaded in a new process either way (measured).
+# numba's own cache for the closures built by make_solver.  Off on purpose:
+# its key hashes the pickled dispatchers they close over, which differ in every
+# process, so an entry is never found again, and with cache=True every process
+# that compiles them (e.g. each solve_ivp session) writes ~1 MB of new, dead
+# cache files (measured).  A module-level @njit(cache=True) caller of the
+# closures is cached and reloaded in a new process either way (measured), and
+# the entry points get a cache with a stable key (_closure_cache).
 CACHE_CLOSURES = False
 # First allocation of the trajectory in integrate_dense, in steps; it grows by
 # doubling.
@@ -619,8 +623,10 @@ def make_solver(fun, events=(), inplace=False):
     Returns
     -------
     Solver
-        Namedtuple of ``@njit`` functions.  They are compiled per process
-        when called from Python (see ``CACHE_CLOSURES``); a module-level
+        Namedtuple of ``@njit`` functions.  Called from Python, they are
+        compiled per process, or loaded from numba's cache if ``fun`` and
+        every event are module-level ``@njit(cache=True)`` functions (see
+        :mod:`granflow_fast.integrate._closure_cache`); a module-level
         ``@njit(cache=True)`` function that calls them is cached with them.
 
         ``workspace(n, n_events, ev_capacity) -> Workspace``
@@ -1164,5 +1170,11 @@ def make_solver(fun, events=(), inplace=False):
                                ws.info_i[INFO_EVENT])
         return status, t, nfev, n_steps, m, total, ok, out
 
+    # The entry points called from Python are cached on disk when fun and the
+    # events are module-level @njit(cache=True) functions (_closure_cache).
+    key = _closure_cache.solver_key(fun, events, inplace, __file__)
+    if key is not None:
+        _closure_cache.enable((workspace, integrate, integrate_dense,
+                               integrate_flat), key)
     return Solver(workspace, integrate, integrate_dense, dense_eval,
                   integrate_flat)

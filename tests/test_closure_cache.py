@@ -1,0 +1,126 @@
+"""The kernels make_solver builds for a module-level @njit(cache=True) fun are
+cached on disk under a key of fun's identity (integrate/_closure_cache.py):
+a new process loads them, and a change in fun's file is a miss."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+from numba import njit
+from numba.core.caching import NullCache
+
+import _problems as P
+from granflow_fast.integrate import make_solver
+from granflow_fast.integrate._closure_cache import ClosureCache
+
+USER_MODULE = """
+import math
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def rhs(t, y, R):
+    ca = math.cos(y[2])
+    sa = math.sin(y[2])
+    return np.array([y[1] * ca, -y[1] * sa, R - ca])
+
+
+@njit(cache=True)
+def ev(t, y, R):
+    return y[2] - ALPHA_STOP
+
+
+ALPHA_STOP = {alpha!r}
+ev.terminal = True
+"""
+
+CHILD = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+from granflow_fast.integrate import ivp, solve_ivp
+import userfun
+res = solve_ivp(userfun.rhs, (0.0, 50.0), np.array([0.0, 1.0, 0.0]),
+                args=(1.09,), events=userfun.ev, rtol=1e-9, atol=1e-12)
+kernel = ivp._SOLVERS[(userfun.rhs, (userfun.ev,))].integrate_flat
+print(json.dumps(dict(
+    t_event=res.t_events[0].tolist(), y_event=res.y_events[0].tolist(),
+    hits=sum(kernel.stats.cache_hits.values()),
+    misses=sum(kernel.stats.cache_misses.values()))))
+"""
+
+
+def _run_child(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
+    out = subprocess.run([sys.executable, str(tmp_path / "child.py"),
+                          str(tmp_path)], env=env, capture_output=True,
+                         text=True, timeout=600, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _write_module(tmp_path, alpha):
+    (tmp_path / "userfun.py").write_text(USER_MODULE.format(alpha=alpha))
+    # A distinct modification time even on a coarse-grained file system.
+    stamp = 1_700_000_000 + int(alpha * 1e6)
+    os.utime(tmp_path / "userfun.py", (stamp, stamp))
+
+
+def test_a_new_process_loads_the_kernel_and_an_edit_is_a_miss(tmp_path):
+    (tmp_path / "child.py").write_text(textwrap.dedent(CHILD))
+    _write_module(tmp_path, 0.5 * math.pi)
+    first = _run_child(tmp_path)
+    assert first["misses"] == 1 and first["hits"] == 0
+    second = _run_child(tmp_path)
+    assert second["hits"] == 1 and second["misses"] == 0
+    assert second["t_event"] == first["t_event"]   # bit for bit
+    assert second["y_event"] == first["y_event"]
+    # The event stops at alpha = pi/2, at s_t = arccos(-1/R)/k.
+    R = 1.09
+    k = math.sqrt(R * R - 1.0)
+    assert math.isclose(first["t_event"][0], math.acos(-1.0 / R) / k,
+                        rel_tol=1e-7)
+    # Another stopping angle in the same file: a miss, and its answer.
+    _write_module(tmp_path, 0.25 * math.pi)
+    third = _run_child(tmp_path)
+    assert third["misses"] == 1 and third["hits"] == 0
+    assert math.isclose(third["y_event"][0][2], 0.25 * math.pi,
+                        rel_tol=1e-12)
+    # Integrating alpha' = R - cos(alpha) (Eqs. 10-11) from alpha = 0:
+    # tan(alpha/2) = k/(R + 1) tan(k s/2).
+    s = 2.0 / k * math.atan((R + 1.0) / k * math.tan(0.125 * math.pi))
+    assert math.isclose(third["t_event"][0], s, rel_tol=1e-7)
+
+
+@njit
+def _uncached(t, y):
+    return -y
+
+
+def _closure_fun(c):
+    @njit(cache=True)
+    def inner(t, y):
+        return -c * y   # c is a cell: it could change with no file change
+    return inner
+
+
+def test_only_module_level_cached_functions_get_a_cache():
+    cached = make_solver(P.oscillator, (P.osc_position,))
+    for kernel in (cached.integrate_flat, cached.integrate,
+                   cached.integrate_dense, cached.workspace):
+        assert isinstance(kernel._cache, ClosureCache)
+    for fun, events in ((_uncached, ()), (P.oscillator, (_uncached,)),
+                        (_closure_fun(2.0), ())):
+        solver = make_solver(fun, events)
+        assert isinstance(solver.integrate_flat._cache, NullCache)
+    # and an uncached solver still works
+    res = make_solver(_uncached)
+    ws = res.workspace(1, 0, 0)
+    status, t, nfev, n_steps = res.integrate(
+        0.0, 1.0, np.array([1.0]), (), 1e-8, np.full(1, 1e-10), 0.0,
+        np.inf, 10_000, np.zeros(0), np.zeros(0, np.int64), 1, ws)
+    assert status == 0 and abs(ws.y[0] - math.exp(-1.0)) < 1e-7
