@@ -88,6 +88,11 @@ def test_a_new_process_loads_the_kernel_and_an_edit_is_a_miss(tmp_path):
     _write_module(tmp_path, 0.25 * math.pi)
     third = _run_child(tmp_path)
     assert third["misses"] == 1 and third["hits"] == 0
+    # ... whose entry replaced the old one: one index, one data file.
+    files = sorted(p.name for p in (tmp_path / "numba_cache").rglob("*")
+                   if "integrate_flat" in p.name)
+    assert len(files) == 2 and files[0].endswith(".1.nbc"), files
+    assert files[1].endswith(".nbi")
     assert math.isclose(third["y_event"][0][2], 0.25 * math.pi,
                         rel_tol=1e-12)
     # Integrating alpha' = R - cos(alpha) (Eqs. 10-11) from alpha = 0:

@@ -16,37 +16,53 @@ Here the key is built from what the compiled code depends on instead:
   closures link code from all of them; numba would watch only the file the
   closure is defined in).
 
+The files are named per user function (and events), and an edit replaces
+their entry rather than adding one, as numba does for a ``cache=True``
+function whose file changes.
+
 This is the rule numba applies to a ``cache=True`` function, extended to the
 functions the closure calls, so caching is used only when ``fun`` and every
 event are ``@njit(cache=True)`` themselves (the user has opted in to numba's
 caching, with its known limit: a change in a function that ``fun`` calls from
 another file is not seen) and are plain module-level functions.  Otherwise
-the kernels are compiled in every process, as before.
+the kernels are compiled in every process.
 """
 
 import hashlib
 import os
 
-from numba.core.caching import FunctionCache
+from numba.core.caching import FunctionCache, IndexDataCacheFile
 
 from .._numerics import roots
 from . import tableau
 
-# Source files whose code the closures link in (see _dependency_stamps).
+# Source files whose code the closures link in (their stamps are in the key).
 _OWN_MODULES = (tableau.__file__, roots.__file__)
 
 
 class ClosureCache(FunctionCache):
-    """A numba ``FunctionCache`` whose index key replaces the hash of the
-    pickled closure variables by ``stable_key``."""
+    """A numba ``FunctionCache`` for one closure of one solver.
 
-    def __init__(self, py_func, stable_key):
+    Its files are named after ``name`` (the identity of the user functions:
+    module, qualified name, calling convention), and ``stamp`` (their file
+    stamps and bytecode, and the integrator's own files) plays the part of
+    numba's source-file stamp: when it changes, the index is stale and is
+    rewritten, so an edited function reuses its files instead of adding new
+    ones.  The index key has the closure's bytecode, the signature, the
+    target and ``stamp``.
+    """
+
+    def __init__(self, py_func, name, stamp):
         super().__init__(py_func)
-        self._stable_key = stable_key
+        self._stamp = stamp
+        base = f"{self._impl.filename_base}.{name}"
+        self._cache_file = IndexDataCacheFile(
+            cache_path=self._cache_path, filename_base=base,
+            source_stamp=stamp)
 
     def _index_key(self, sig, codegen):
         code = hashlib.sha256(self._py_func.__code__.co_code).hexdigest()
-        return (sig, codegen.magic_tuple(), (code, self._stable_key))
+        return (sig, codegen.magic_tuple(), (code, self._stamp))
 
 
 def _code_digest(code, h):
@@ -71,7 +87,8 @@ def _file_stamp(path):
 
 
 def _function_key(disp):
-    # The identity of one user function, or None if it must not be cached.
+    # (identity, stamp) of one user function, or None if it must not be
+    # cached.
     if not isinstance(getattr(disp, "_cache", None), FunctionCache):
         return None   # not @njit(cache=True)
     py_func = disp.py_func
@@ -82,15 +99,15 @@ def _function_key(disp):
         stamp = _file_stamp(code.co_filename)
     except OSError:
         return None   # no source file (interactive, exec)
+    identity = f"{code.co_filename}\0{py_func.__module__}\0{py_func.__qualname__}"
     h = hashlib.sha256()
-    h.update(f"{stamp}\0{py_func.__module__}\0{py_func.__qualname__}\0"
-             f"{sorted(disp.targetoptions.items())!r}".encode())
+    h.update(f"{stamp}\0{sorted(disp.targetoptions.items())!r}".encode())
     _code_digest(code, h)
-    return h.hexdigest()
+    return identity, h.hexdigest()
 
 
 def solver_key(fun, events, inplace, own_file):
-    """The cache key of the kernels for ``(fun, events, inplace)``, or None.
+    """The cache name and stamp of the kernels for ``(fun, events, inplace)``.
 
     Parameters
     ----------
@@ -102,31 +119,37 @@ def solver_key(fun, events, inplace, own_file):
 
     Returns
     -------
-    str or None
-        None unless ``fun`` and every event are module-level
-        ``@njit(cache=True)`` functions with a source file.
+    (str, str) or None
+        ``(name, stamp)``, hex digests; None unless ``fun`` and every event
+        are module-level ``@njit(cache=True)`` functions with a source file.
     """
-    parts = [f"inplace={bool(inplace)}"]
+    identities = [f"inplace={bool(inplace)}"]
+    stamps = []
     for disp in (fun,) + tuple(events):
         key = _function_key(disp)
         if key is None:
             return None
-        parts.append(key)
+        identities.append(key[0])
+        stamps.append(key[1])
     try:
-        parts += [_file_stamp(path) for path in (own_file,) + _OWN_MODULES]
+        stamps += [_file_stamp(path) for path in (own_file,) + _OWN_MODULES]
     except OSError:
         return None
-    return hashlib.sha256("\0".join(parts).encode()).hexdigest()
+    name = hashlib.sha256("\0".join(identities).encode()).hexdigest()[:20]
+    stamp = hashlib.sha256("\0".join(identities + stamps).encode()).hexdigest()
+    return name, stamp
 
 
 def enable(dispatchers, key):
-    """Give each dispatcher a :class:`ClosureCache` with ``key``.
+    """Give each dispatcher a :class:`ClosureCache` for ``key``, the
+    ``(name, stamp)`` of :func:`solver_key`.
 
     Returns False (and leaves them uncached) if numba finds no writable
     cache location.
     """
+    name, stamp = key
     try:
-        caches = [ClosureCache(d.py_func, key) for d in dispatchers]
+        caches = [ClosureCache(d.py_func, name, stamp) for d in dispatchers]
     except RuntimeError:   # numba: "no locator available for file"
         return False
     for d, cache in zip(dispatchers, caches):
