@@ -144,13 +144,15 @@ def enable(dispatchers, key):
     """Give each dispatcher a :class:`ClosureCache` for ``key``, the
     ``(name, stamp)`` of :func:`solver_key`.
 
-    Returns False (and leaves them uncached) if numba finds no writable
-    cache location.
+    Returns False (and leaves them uncached) if the caches cannot be made:
+    numba finds no writable cache location, or its caching internals are not
+    the ones this module was written for.  Caching only saves time, so that
+    is never an error.
     """
     name, stamp = key
     try:
         caches = [ClosureCache(d.py_func, name, stamp) for d in dispatchers]
-    except RuntimeError:   # numba: "no locator available for file"
+    except Exception:   # e.g. RuntimeError "no locator available for file"
         return False
     for d, cache in zip(dispatchers, caches):
         d._cache = cache
