@@ -8,9 +8,11 @@ The fixed cost of a call matters (a short solve is a few microseconds of
 compiled work), so the Python side avoids numpy calls on tiny arrays:
 scalars are checked in Python by type and range, arrays in the kernel or in
 small cached ``@njit`` helpers, workspaces (two flat buffers each, cheap to
-pass to numba) are reused from a pool (see ``_POOLS``), the kernel returns
-the whole result in one array that is sliced here, and ``fun`` and the
-events are called on their own only to explain a failure (``_diagnose``).
+pass to numba) are reused from a pool (see ``_POOLS``), the kernel is called
+through its compiled entry point when the types of ``args`` allow it (see
+``_remember_entry``), it returns the whole result in one array that is sliced
+here, and ``fun`` and the events are called on their own only to explain a
+failure (``_diagnose``).
 """
 
 import math
