@@ -414,7 +414,11 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     :func:`granflow_fast.integrate.make_solver`.
 
     The first call for a given ``fun`` and events compiles the kernels (a
-    few seconds); later calls reuse them, and a workspace per
+    few seconds); if ``fun`` and every event are module-level
+    ``@njit(cache=True)`` functions, the compiled kernels are also cached on
+    disk, and a later process loads them instead (see
+    :mod:`granflow_fast.integrate._closure_cache`).  Later calls reuse them,
+    and a workspace per
     ``(fun, events, len(y0))``.  A call made while another is running (from
     ``fun`` or an event through ``numba.objmode``, or from another thread)
     gets a workspace of its own.  The validated settings (all arguments but
