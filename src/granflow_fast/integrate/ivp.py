@@ -435,7 +435,7 @@ def solve_ivp(fun, t_span, y0, method="RK45", *, args=(), rtol=1e-3,
     Examples
     --------
     >>> import numpy as np
-    >>> from numba import njit, typeof
+    >>> from numba import njit
     >>> @njit
     ... def decay(t, y, k):
     ...     return -k * y
@@ -735,11 +735,11 @@ def _ints_fit(args):
 def _remember_entry(prep, dispatcher, args_types, call_args):
     # After a dispatcher call, keep the compiled entry point it used, for
     # calls whose args have the same types: skipping the dispatcher's typing
-    # saves ~1 us of a ~8 us short solve.  Only when the numba type of every
-    # argument follows from the Python types that solve_ivp checks on its
-    # fast path (t0, t1 float; y0 a C-contiguous float64 1-D array, which the
-    # kernel only reads, so its writeable and aligned flags do not matter;
-    # the rest are settings of prep and our own buffers).
+    # saves ~0.3 us of a ~8 us short solve (measured).  Only when the numba
+    # type of every argument follows from the Python types that solve_ivp
+    # checks on its fast path (t0, t1 float; y0 a C-contiguous float64 1-D
+    # array, which the kernel only reads, so its writeable and aligned flags
+    # do not matter; the rest are settings of prep and our own buffers).
     if not (all(t in _VALUE_FREE_TYPES for t in args_types)
             and _ints_fit(call_args[3])
             and type(call_args[0]) is float and type(call_args[1]) is float):
