@@ -22,6 +22,7 @@ import _common as C
 #: (script, the Markdown file it writes)
 SCRIPTS = [
     ("bench_integrator.py", "integrator.md"),
+    ("bench_layers.py", "layers.md"),
     ("bench_noslip.py", "noslip.md"),
     ("bench_startup.py", "startup.md"),
     ("bench_rough.py", "rough.md"),
