@@ -1,7 +1,7 @@
 """Where a short ``solve_ivp`` goes, layer by layer, against the 100× budget (issue 2 §6).
 
 On the constant-friction characteristic (problem (a) of ``bench_integrator.py``) at the
-loose tolerances where ``solve_ivp`` is less than 100× faster than scipy's RK45, this
+loose tolerances (rtol 1e-3 … 1e-7) where ``solve_ivp`` is less than 100× faster than scipy's RK45, this
 times, with interleaved repeats:
 
 - scipy RK45 (``.py_func`` of the same fun and event): the budget for 100× is 1/100 of it;
@@ -20,7 +20,7 @@ arrays, views of the kernel's one output array) = complete copy − truncated co
 floor of this design, kept compatible with scipy's result, is kernel from Python + result
 building: if it exceeds the budget, no leaner argument checking can reach 100×.
 
-Run: ``PYTHONPATH=src python bench/bench_layers.py`` (~1 minute); writes
+Run: ``PYTHONPATH=src python bench/bench_layers.py`` (~1.5 minutes); writes
 ``bench/results/layers.md`` and ``layers.json``.
 """
 
@@ -36,7 +36,7 @@ from numba import njit
 import _common as C
 import _problems as P
 
-RTOLS = (1e-3, 1e-5, 1e-7)
+RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 ATOL_FACTOR = 1e-3
 #: Text of solve_ivp's kernel call and of the first statement after the pool's
 #: ``finally`` (the start of building the result).
