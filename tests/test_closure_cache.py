@@ -129,3 +129,123 @@ def test_only_module_level_cached_functions_get_a_cache():
         0.0, 1.0, np.array([1.0]), (), 1e-8, np.full(1, 1e-10), 0.0,
         np.inf, 10_000, np.zeros(0), np.zeros(0, np.int64), 1, ws)
     assert status == 0 and abs(ws.y[0] - math.exp(-1.0)) < 1e-7
+
+
+# Two user functions with the same signature, each compiled and cached in a
+# process of its own, then both loaded in a third.  numba names a compiled
+# function by module, qualified name, argument types and a per-process counter
+# (the "uid"), so the kernels built around f and g in two fresh processes got
+# the same symbol names although their code differs; a process that loaded
+# both could run one kernel's code for the other or fail (numba issue 10486;
+# measured here: "NRT_adapt_ndarray_to_python: 'descr' is NULL").  The module-
+# level callers of make_solver's closures (the physics kernels) had the same
+# exposure; the ids themselves are tested below.
+TWO_FUNS_MODULE = """
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def f(t, y, k):
+    return np.array([-k * y[0]])
+
+
+@njit(cache=True)
+def g(t, y, k):
+    return np.array([k * y[0]])
+
+
+@njit(cache=True)
+def h(t, y, k):
+    return np.array([-2.0 * k * y[0]])
+
+
+@njit(cache=True)
+def g_event(t, y, k):   # g's kernel differs from f's in its constants too
+    return y[0] - 2.0
+"""
+
+TWO_FUNS_CHILD = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+from granflow_fast.integrate import ivp, solve_ivp
+import twofuns
+out = {}
+for name in sys.argv[2].split(","):
+    fun = getattr(twofuns, name)
+    res = solve_ivp(fun, (0.0, 1.0), np.array([1.0]), args=(0.7,),
+                    rtol=1e-10, atol=1e-12,
+                    events=twofuns.g_event if name == "g" else None)
+    out[name] = res.y[0, -1]
+    if name == "g":
+        out["g_event"] = res.t_events[0].tolist()
+    events = (twofuns.g_event,) if name == "g" else ()
+    kernel = ivp._SOLVERS[(fun, events)].integrate_flat
+    out["symbol_" + name] = [c.fndesc.mangled_name
+                             for c in kernel.overloads.values()]
+print(json.dumps(out))
+"""
+
+
+def test_kernels_cached_by_different_processes_load_together(tmp_path):
+    (tmp_path / "twofuns.py").write_text(TWO_FUNS_MODULE)
+    (tmp_path / "child2.py").write_text(TWO_FUNS_CHILD)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
+
+    def child(names):
+        out = subprocess.run([sys.executable, str(tmp_path / "child2.py"),
+                              str(tmp_path), names], env=env,
+                             capture_output=True, text=True, timeout=900)
+        assert out.returncode == 0, out.stderr[-2000:]
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    # The first process compiles and caches numba's and the integrator's
+    # module-level functions; then each kernel is compiled in a process that
+    # finds those cached, as any user's second process does.
+    child("h")
+    child("f")   # compiles and caches the kernels around f ...
+    child("g")   # ... and, in a fresh process, those around g
+    both = child("f,g")   # loads both
+    assert math.isclose(both["f"], math.exp(-0.7), rel_tol=1e-8), both
+    assert math.isclose(both["g"], math.exp(0.7), rel_tol=1e-8), both
+    assert len(both["g_event"]) == 1, both   # y = 2 at t = ln 2 / 0.7
+    assert math.isclose(both["g_event"][0], math.log(2.0) / 0.7,
+                        rel_tol=1e-8), both
+    # The cause itself: the two kernels' symbols differ.
+    assert set(both["symbol_f"]).isdisjoint(both["symbol_g"]), both
+
+
+FACTORY_CHILD = """
+import json
+import numpy as np
+from numba import njit
+import granflow_fast
+
+
+def make(c):
+    @njit
+    def closure(x):
+        return c * x
+    return closure
+
+
+closure = make(2.0)
+assert closure(1.5) == 3.0
+print(json.dumps([cres.fndesc.mangled_name
+                  for cres in closure.overloads.values()]))
+"""
+
+
+def test_identical_processes_give_a_closure_distinct_symbols(tmp_path):
+    # Two fresh processes doing the same compiles in the same order: numba's
+    # counter would give the closure the same name in both (_symbol_ids).
+    (tmp_path / "factory.py").write_text(FACTORY_CHILD)
+    names = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, str(tmp_path / "factory.py")],
+                             capture_output=True, text=True, timeout=300,
+                             check=True)
+        names.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    assert len(names[0]) == 1 and len(names[1]) == 1
+    assert names[0] != names[1]

@@ -10,6 +10,9 @@ Main entry points: :func:`solve_channel` (Sect. 4), :func:`solve_deadzone`
 
 __version__ = "0.1.0"
 
+# First, before anything is compiled: see _symbol_ids.
+from . import _symbol_ids  # noqa: F401
+
 from .api import (bagnold_line, characteristic_curve, flow_net, inertial_number_equilibrium,
                   lambda_eq14, phase_diagram, solve_channel, solve_deadzone, thin_layer_profile,
                   velocity_field)
