@@ -332,12 +332,6 @@ def part_breakdown(solve_ivp_fast):
         loop = make_flat_loop(S.integrate_flat)
         fun_loop = make_fun_loop(fun)
         ev = events[0] if events else None
-        if events:
-            # The event's share of the kernel: the same kernel sampling each step at its
-            # ends only (n_sub = 1), and a kernel without events run to the exact s_t.
-            S0 = ivp._solver_for(fun, ())
-            loop0 = make_flat_loop(S0.integrate_flat)
-            slot0 = ivp._Slot(n, 0, cap)
         for rtol in BREAKDOWN_RTOLS:
             atol = ATOL_FACTOR * rtol
             slot.set_atol(atol, None)
@@ -356,16 +350,9 @@ def part_breakdown(solve_ivp_fast):
                     cap),
                 "nfev × fun in an njit loop": lambda: fun_loop(100_000, 0.0, y0, args),
             }
-            if events:
-                slot0.set_atol(atol, None)
-                calls[NSUB1_COLUMN] = lambda: loop(
-                    1000, t_bound, y0, args, rtol, 1, True, slot.fbuf, slot.ibuf, cap)
-                calls[NO_EVENT_COLUMN] = lambda: loop0(
-                    1000, P.cf_s_t(P.CF_R), y0, args, rtol, API_N_SUB, True, slot0.fbuf,
-                    slot0.ibuf, cap)
             # per-call times: the loops above run 1000 solves / 100000 evaluations
-            per_call = {"S.integrate_flat in an njit loop": 1e-3, NSUB1_COLUMN: 1e-3,
-                        NO_EVENT_COLUMN: 1e-3, "nfev × fun in an njit loop": nfev * 1e-5}
+            per_call = {"S.integrate_flat in an njit loop": 1e-3,
+                        "nfev × fun in an njit loop": nfev * 1e-5}
             timings = C.timeit_group(list(calls.values()))
             row = dict(problem=problem, rtol=rtol, nfev=nfev)
             for name, (t_min, t_med, _, _) in zip(calls, timings):
@@ -380,11 +367,9 @@ def part_breakdown(solve_ivp_fast):
 
 # ----------------------------------------------------------------------------- report
 
-NSUB1_COLUMN = "njit loop, n_sub = 1"
-NO_EVENT_COLUMN = "njit loop, no event, to s_t"
 BREAKDOWN_COLUMNS = ("solve_ivp", "solve_ivp, span 1e-9 (fixed cost)",
                      "S.integrate_flat from Python", "S.integrate_flat in an njit loop",
-                     NSUB1_COLUMN, NO_EVENT_COLUMN, "nfev × fun in an njit loop")
+                     "nfev × fun in an njit loop")
 
 
 def report(api_rows, njit_rows, info, api_note, breakdown=()):
@@ -465,18 +450,14 @@ def report(api_rows, njit_rows, info, api_note, breakdown=()):
                     "nfev evaluations of `fun` alone (scipy's signature: each allocates its "
                     "result), chained, in an njit loop: a floor for any solver that calls "
                     f"`fun` nfev times. Defaults throughout (n_sub = {API_N_SUB}, event "
-                    "screen on), except in the two columns that isolate the event's share "
-                    "of the kernel (constant friction only): the same kernel with n_sub = "
-                    "1 (each step's event values at its ends only, as scipy), and a kernel "
-                    "built without events, run to the exact tangency s_t (the same steps "
-                    "up to the last).", ""]
+                    "screen on).", ""]
             tab = []
             for r in breakdown:
                 rk = next(x["t_min"] for x in api_rows if x["problem"] == r["problem"]
                           and x["rtol"] == r["rtol"] and x["method"] == "scipy-RK45")
                 tab.append([r["problem"], f"{r['rtol']:.0e}"]
                            + [f"{C.fmt_time(r[k])} ({C.fmt_time(r[k + ' (median)'])})"
-                              if k in r else "—" for k in BREAKDOWN_COLUMNS]
+                              for k in BREAKDOWN_COLUMNS]
                            + [C.fmt_ratio(rk / r["solve_ivp"]),
                               C.fmt_ratio(rk / r["S.integrate_flat in an njit loop"])])
             out += [C.md_table(["problem", "rtol", *BREAKDOWN_COLUMNS,

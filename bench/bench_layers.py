@@ -1,8 +1,8 @@
 """Where a short ``solve_ivp`` goes, layer by layer, against the 100× budget (issue 2 §6).
 
 On the constant-friction characteristic (problem (a) of ``bench_integrator.py``) at the
-loose tolerances (rtol 1e-3 … 1e-7) where ``solve_ivp`` is less than 100× faster than scipy's RK45, this
-times, with interleaved repeats:
+loose tolerances (rtol 1e-3 … 1e-7) where ``solve_ivp`` is less than 100× faster than
+scipy's RK45, this times, with interleaved repeats:
 
 - scipy RK45 (``.py_func`` of the same fun and event): the budget for 100× is 1/100 of it;
 - ``solve_ivp`` as shipped;
@@ -13,7 +13,9 @@ times, with interleaved repeats:
   replaced by a stub returning a fresh copy of that call's result (so the Python layer
   is timed alone): one complete, one that returns right after the kernel call (its
   checks, settings cache and workspace pool, without building scipy's result);
-- the stub alone.
+- the stub alone;
+- the event's share of the kernel: the kernel with n_sub = 1 (event values at the step
+  ends only) and a kernel built without events, run to the exact tangency s_t.
 
 Python layer = stub copy − stub; building the result (the ``OdeResult`` dict and its
 arrays, views of the kernel's one output array) = complete copy − truncated copy.  The
@@ -45,7 +47,8 @@ RESULT_START = "    if not ok:\n"
 STUB_NAME = "_BENCH_STUB"
 
 COLUMNS = ("scipy RK45", "solve_ivp", "kernel from Python", "kernel in an njit loop",
-           "solve_ivp copy, stub kernel", "same, without building the result", "stub")
+           "solve_ivp copy, stub kernel", "same, without building the result", "stub",
+           "kernel in an njit loop, n_sub = 1", "kernel without events, to s_t")
 
 
 def _copies_with_stub(ivp, stub):
@@ -118,6 +121,16 @@ def measure(rtol):
     loop = make_kernel_loop(solver.integrate_flat)
     loop_args = kernel_args[1:4] + kernel_args[4:10] + kernel_args[11:]
     loop(1, *loop_args)
+    # The event's share of the kernel: the same kernel sampling each step's event
+    # values at its ends only (n_sub = 1, as scipy), and a kernel built without events
+    # run to the exact tangency s_t (the same steps up to the last).
+    nsub1_args = loop_args[:7] + (1,) + loop_args[8:]
+    no_event = ivp._solver_for(P.cf_rhs, ())
+    slot0 = ivp._Slot(len(y0), 0, cap)
+    slot0.set_atol(atol, None)
+    loop0 = make_kernel_loop(no_event.integrate_flat)
+    loop0_args = (P.cf_s_t(P.CF_R),) + loop_args[1:9] + (slot0.fbuf, slot0.ibuf, cap)
+    loop0(1, *loop0_args)
     n_loop = 1000
     sci_fun, sci_ev = P.cf_rhs.py_func, P.cf_event.py_func
     calls = {
@@ -130,11 +143,14 @@ def measure(rtol):
         "solve_ivp copy, stub kernel": lambda: ours(full_copy),
         "same, without building the result": lambda: ours(truncated_copy),
         "stub": stub,
+        "kernel in an njit loop, n_sub = 1": lambda: loop(n_loop, *nsub1_args),
+        "kernel without events, to s_t": lambda: loop0(n_loop, *loop0_args),
     }
     timings = C.timeit_group(list(calls.values()))
     row = dict(rtol=rtol, nfev=int(res.nfev), n_steps=int(res.n_steps))
     for name, (t_min, t_med, _, _) in zip(calls, timings):
-        f = 1.0 / n_loop if name == "kernel in an njit loop" else 1.0
+        f = 1.0 / n_loop if name.startswith(("kernel in an njit", "kernel without")) \
+            else 1.0
         row[name] = t_min * f
         row[name + " (median)"] = t_med * f
     row["budget"] = row["scipy RK45"] / 100.0
@@ -143,6 +159,9 @@ def measure(rtol):
                               - row["same, without building the result"])
     row["boxing"] = row["kernel from Python"] - row["kernel in an njit loop"]
     row["floor"] = row["kernel from Python"] + row["result building"]
+    row["event"] = row["kernel in an njit loop"] - row["kernel without events, to s_t"]
+    row["event sampling"] = (row["kernel in an njit loop"]
+                             - row["kernel in an njit loop, n_sub = 1"])
     C.print_flush(f"  rtol {rtol:.0e}: " + ", ".join(
         f"{k} {C.fmt_time(row[k])}" for k in (*COLUMNS, "budget", "floor")))
     return row
@@ -159,7 +178,12 @@ def report(rows, info):
            "result (checked to give the same result as `solve_ivp`): Python layer = "
            "stub copy − stub; result building (the `OdeResult` dict and its arrays) = "
            "stub copy − the copy that returns before building it; boxing = kernel from "
-           "Python − kernel in an njit loop. Budget = scipy RK45 / 100 (the time that "
+           "Python − kernel in an njit loop; the event's share of the kernel = kernel "
+           "in an njit loop − a kernel built without events, run to the exact tangency "
+           "s_t (the same steps up to the last); of it, n_sub = 8 vs 1 = kernel − the same "
+           "kernel with n_sub = 1 (event values at the step ends only; negative where the "
+           "finer bracket shortens the root search more than sampling costs). Budget = scipy "
+           "RK45 / 100 (the time that "
            "100× at this rtol allows: both take the same steps); floor = kernel from "
            "Python + result building.", ""]
     tab = []
@@ -167,11 +191,13 @@ def report(rows, info):
         tab.append([f"{r['rtol']:.0e}", str(r["nfev"]),
                     *[f"{C.fmt_time(r[k])} ({C.fmt_time(r[k + ' (median)'])})"
                       for k in COLUMNS[:4]],
+                    C.fmt_time(r["event"]), C.fmt_time(r["event sampling"]),
                     C.fmt_time(r["boxing"]), C.fmt_time(r["python layer"]),
                     C.fmt_time(r["result building"]), C.fmt_time(r["budget"]),
                     C.fmt_time(r["floor"]),
                     "floor > budget" if r["floor"] > r["budget"] else "floor ≤ budget"])
-    out += [C.md_table(["rtol", "nfev", *COLUMNS[:4], "boxing", "Python layer",
+    out += [C.md_table(["rtol", "nfev", *COLUMNS[:4], "of it: event",
+                        "of that: n_sub = 8 vs 1", "boxing", "Python layer",
                         "of it: result building", "budget (scipy/100)", "floor",
                         "verdict"], tab), ""]
     return "\n".join(out) + "\n"
