@@ -174,16 +174,16 @@ import twofuns
 out = {}
 for name in sys.argv[2].split(","):
     fun = getattr(twofuns, name)
-    res = solve_ivp(fun, (0.0, 1.0), np.array([1.0]), args=(0.7,),
-                    rtol=1e-10, atol=1e-12,
-                    events=twofuns.g_event if name == "g" else None)
-    out[name] = res.y[0, -1]
-    if name == "g":
-        out["g_event"] = res.t_events[0].tolist()
     events = (twofuns.g_event,) if name == "g" else ()
+    res = solve_ivp(fun, (0.0, 1.0), np.array([1.0]), args=(0.7,),
+                    rtol=1e-10, atol=1e-12, events=events or None)
+    out[name] = res.y[0, -1]
+    if events:
+        out["g_event"] = res.t_events[0].tolist()
     kernel = ivp._SOLVERS[(fun, events)].integrate_flat
     out["symbol_" + name] = [c.fndesc.mangled_name
                              for c in kernel.overloads.values()]
+    out["hits_" + name] = sum(kernel.stats.cache_hits.values())
 print(json.dumps(out))
 """
 
@@ -212,7 +212,9 @@ def test_kernels_cached_by_different_processes_load_together(tmp_path):
     assert len(both["g_event"]) == 1, both   # y = 2 at t = ln 2 / 0.7
     assert math.isclose(both["g_event"][0], math.log(2.0) / 0.7,
                         rel_tol=1e-8), both
-    # The cause itself: the two kernels' symbols differ.
+    # Both were loaded from the cache (not compiled again in this process),
+    # and, the cause itself, their symbols differ.
+    assert both["hits_f"] == 1 and both["hits_g"] == 1, both
     assert set(both["symbol_f"]).isdisjoint(both["symbol_g"]), both
 
 
