@@ -33,10 +33,10 @@ import json
 
 import numpy as np
 import scipy.integrate
-from numba import njit
 
 import _common as C
 import _problems as P
+from bench_integrator import make_flat_loop
 
 RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 ATOL_FACTOR = 1e-3
@@ -68,20 +68,6 @@ def _copies_with_stub(ivp, stub):
         exec(compile(text, f"<bench copy of {ivp.__name__}.solve_ivp>", "exec"), namespace)
         copies.append(namespace["solve_ivp"])
     return copies
-
-
-def make_kernel_loop(kernel):
-    @njit
-    def kernel_loop(nrep, t_bound, y0, args, rtol, first, max_step, max_steps, n_sub,
-                    screen, fbuf, ibuf, capacity):
-        acc = 0.0
-        for _ in range(nrep):
-            status, t, nfev, n_steps, m, total, ok, out = kernel(
-                0.0, t_bound, y0, args, rtol, first, max_step, max_steps, n_sub, screen,
-                False, fbuf, ibuf, capacity)
-            acc += out[0] + status
-        return acc
-    return kernel_loop
 
 
 def measure(rtol):
@@ -118,18 +104,24 @@ def measure(rtol):
     if not (np.array_equal(r_copy.t, res.t) and np.array_equal(r_copy.y, res.y)
             and r_copy.t_events[0].tolist() == res.t_events[0].tolist()):
         raise RuntimeError("the stub copy of solve_ivp does not reproduce its result")
-    loop = make_kernel_loop(solver.integrate_flat)
-    loop_args = kernel_args[1:4] + kernel_args[4:10] + kernel_args[11:]
+    # bench_integrator's njit loop fixes first_step, max_step and max_steps at
+    # solve_ivp's defaults, which these calls use.
+    if (prep.first, prep.max_step, prep.max_steps, prep.dense) != (
+            0.0, np.inf, 100_000, False):
+        raise RuntimeError("solve_ivp's defaults changed; update the njit loop")
+    loop = make_flat_loop(solver.integrate_flat)
+    loop_args = (P.CF_S_MAX, y0, args, prep.rtol, prep.n_sub, prep.screen, slot.fbuf,
+                 slot.ibuf, cap)
     loop(1, *loop_args)
     # The event's share of the kernel: the same kernel sampling each step's event
     # values at its ends only (n_sub = 1, as scipy), and a kernel built without events
     # run to the exact tangency s_t (the same steps up to the last).
-    nsub1_args = loop_args[:7] + (1,) + loop_args[8:]
+    nsub1_args = loop_args[:4] + (1,) + loop_args[5:]
     no_event = ivp._solver_for(P.cf_rhs, ())
     slot0 = ivp._Slot(len(y0), 0, cap)
     slot0.set_atol(atol, None)
-    loop0 = make_kernel_loop(no_event.integrate_flat)
-    loop0_args = (P.cf_s_t(P.CF_R),) + loop_args[1:9] + (slot0.fbuf, slot0.ibuf, cap)
+    loop0 = make_flat_loop(no_event.integrate_flat)
+    loop0_args = (P.cf_s_t(P.CF_R),) + loop_args[1:6] + (slot0.fbuf, slot0.ibuf, cap)
     loop0(1, *loop0_args)
     n_loop = 1000
     sci_fun, sci_ev = P.cf_rhs.py_func, P.cf_event.py_func
