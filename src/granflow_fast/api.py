@@ -21,15 +21,14 @@ from .rheology import CustomLaw, JopLaw, Law
 #: Default relative tolerance of the physics solves: every scalar is then within
 #: 1e-8 relative of the high-precision computation (tests/test_bagnold.py).
 DEFAULT_RTOL = 1e-10
-#: Default outer tolerance of the rough-wall march: h_max, v_max, q and w_wall_surface are
-#: then within 1e-6 relative of the independent quadrature computation
-#: (tests/test_matching_vs_quadrature.py).
-DEFAULT_RTOL_ROUGH = 1e-7
-#: Within this distance of the law's upper friction (μ2 for Jop) the march's error constant
-#: grows (measured 2.9e-6 at tanθ = 0.6399 with rtol 1e-7): the default tightens to
-#: DEFAULT_RTOL_ROUGH_NEAR_MU2 there, which restores 1e-6 (tests/test_matching_vs_quadrature.py).
-NEAR_MU2 = 1e-3
-DEFAULT_RTOL_ROUGH_NEAR_MU2 = 1e-9
+#: Default tolerance of the rough-wall march (its line traces run at
+#: physics.matching.INNER_RTOL_FACTOR times it).  One default at every slope: h_max, v_max, q
+#: and w_wall_surface are then within ROUGH_ACCURACY_PER_RTOL * rtol relative of the
+#: independent quadrature computation (tests/test_matching_vs_quadrature.py).
+DEFAULT_RTOL_ROUGH = 5e-9
+#: The relative accuracy of the rough-wall scalars per unit rtol, measured at the default and
+#: at two other tolerances against the independent reference (tests/test_rough_engine.py).
+ROUGH_ACCURACY_PER_RTOL = 2.0
 #: Points of the returned centre-line profile.
 N_PROFILE = 201
 
@@ -155,11 +154,11 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         ``"rough"``: with the wall-slip matching zone (Sect. 4.2.2).
     rtol : float, optional
         Relative tolerance.  No-slip: of the traces and root finders (default 1e-10).
-        Rough: of the outer march in ln h; the line traces run at ``rtol/1000`` (default
-        1e-7; 1e-9 within 1e-3 of the law's upper friction μ(I -> ∞), see ``NEAR_MU2``).
+        Rough: of the march in depth; the line traces run at ``rtol/10`` (default 5e-9, at
+        every slope: the scalars are then within 1e-8).
     profiles : bool
-        Also return the velocity profiles on the axis and on the wall (rough wall: a few
-        extra shootings).
+        Also return the velocity profiles on the axis and on the wall (rough wall: from the
+        march's accepted steps and their dense output, no extra shootings).
 
     Returns
     -------
@@ -184,8 +183,6 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
     if rtol is None:
         rtol = DEFAULT_RTOL if wall == "no-slip" else DEFAULT_RTOL_ROUGH
-        if wall == "rough" and law.tan_range[1] - math.tan(math.radians(theta_deg)) < NEAR_MU2:
-            rtol = DEFAULT_RTOL_ROUGH_NEAR_MU2
     rtol = check_rtol(rtol, lo=1e-13 if wall == "no-slip" else 1e-11, hi=1e-3)
     tan_theta = math.tan(math.radians(theta_deg))
     K, builtin = _kernels_for(law)
@@ -360,10 +357,28 @@ def thin_layer_profile(theta_deg, depth, *, y=None, diameter=0.5e-3, g=9.81, law
 
 
 _ROUGH_MESSAGES = {
+    -10: "the root finder for the Bagnold fixed point did not converge",
+    -11: "the trace of an iso-velocity line failed",
     -20: "the wall-tangency shooting failed to bracket or converge",
     -21: "no iso-line from this depth can be tangent to the wall",
-    -22: "the outer march in ln h did not reach the end of the flow (v -> 0)",
+    -22: "the march in depth did not reach the end of the flow (v -> 0)",
 }
+#: Consistency of the wall depth at h_max: the march's Y_w = y_t/a (integrated from its
+#: implicit-function derivative) against the shooting of the last line.
+WALL_DEPTH_CHECK = 1e-5
+
+
+def _rough_kernel(law, K, builtin):
+    from .physics import matching as mz
+
+    if builtin:
+        return mz.builtin_solve_rough
+    if getattr(law, "matching", None) is None:
+        if law.d2mu_dI2 is None:
+            raise ValueError("the rough wall with a CustomLaw needs d2mu_dI2 (the "
+                             "wall-tangency shooting uses the lines' sensitivities)")
+        law.matching = mz.make_matching(K)
+    return law.matching.solve_rough
 
 
 def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, bagnold):
@@ -371,49 +386,55 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
     from .physics import matching as mz
 
     p = law.params
-    if builtin:
-        out = mz.builtin_solve_rough(tan_theta, p, rtol, profiles)
-    else:
-        if getattr(law, "matching", None) is None:
-            law.matching = mz.make_matching(K)
-        out = law.matching.solve_rough(tan_theta, p, rtol, profiles)
-    st, v0, z_B, xi_s, a_B, z_max, W_max, Q_max, n_outer, nfev, n_shoot, zs, ys, Qs = out
+    solve = _rough_kernel(law, K, builtin)
+    st, sc, cn, steps, prof = solve(tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, profiles)
+    work = dict(nfev=int(cn[mz.C_NFEV]),
+                n_outer_steps=int(steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]),
+                n_shootings=int(cn[mz.C_SHOOT]), n_traces=int(cn[mz.C_TRACE]))
     nan = math.nan
+    if st == ch.OK:
+        y_end = math.exp(sc[mz.S_ZMAX]) * sc[mz.S_ETA_END]
+        if not abs(sc[mz.S_YW_END] - y_end) <= WALL_DEPTH_CHECK * max(y_end, 1e-300):
+            return res.ChannelResult(
+                status=res.FAILED, v_max=nan, q=nan, **work, **bagnold, **common,
+                message=(f"invariant violated: the wall depth of the last line is {y_end!r} "
+                         f"from its shooting but {sc[mz.S_YW_END]!r} from the march"))
     if st != ch.OK:
         msg = _ROUGH_MESSAGES.get(st, f"kernel status {st}")
-        return res.ChannelResult(status=res.FAILED, message=msg, v_max=nan, q=nan, nfev=int(nfev),
-                                 n_outer_steps=int(n_outer), n_shootings=int(n_shoot),
+        return res.ChannelResult(status=res.FAILED, message=msg, v_max=nan, q=nan, **work,
                                  **bagnold, **common)
     h_b, h_max, w_wall, v_max, q = rough_scalars(
-        common["theta_deg"], v0, z_B, a_B, z_max, W_max, Q_max, law.I_ref, a, d, g)
-    C0 = law.I_ref / d * math.sqrt(g * math.cos(math.radians(common["theta_deg"])))  # profiles
+        common["theta_deg"], sc[mz.S_VSTAR], sc[mz.S_ZB], sc[mz.S_AB], sc[mz.S_ZMAX],
+        sc[mz.S_WMAX], sc[mz.S_QMAX], law.I_ref, a, d, g)
     R = tan_theta / law.tan_range[0] if law.tan_range[0] > 0 else math.inf
-    extra = {}
-    if profiles:
-        z_s, y_s = sample_trajectory(zs, ys, Qs, 8)
-        keep = z_s < z_max
-        z_s = np.append(z_s[keep], z_max)
-        W_s = np.append(y_s[keep, 1], W_max)
-        v_s = np.append(y_s[keep, 0], 0.0)
-        h_m = a * np.exp(z_s)
-        w_m = C0 * a**1.5 * (W_max - W_s)
-        hs_b = np.linspace(0.0, h_b, 41)[:-1]
-        extra["profile_h"] = np.concatenate([hs_b, h_m])
-        extra["profile_w"] = np.concatenate(
-            [w_wall + C0 * v0 * 2.0 / 3.0 * (h_b**1.5 - hs_b**1.5), w_m])
-        with np.errstate(divide="ignore"):
-            extra["profile_psi"] = np.log(np.concatenate([np.full(hs_b.size, v0), v_s]))
-        delta = np.empty_like(z_s)
-        eta_t = np.empty_like(z_s)
-        shoot_many = mz.builtin_shoot_many if builtin else law.matching.shoot_many
-        shoot_many(tan_theta, p, rtol * mz.INNER_RTOL_FACTOR, np.ascontiguousarray(v_s),
-                   np.ascontiguousarray(z_s), delta, eta_t, np.empty(z_s.size, np.int64))
-        extra["wall_y"] = h_m * eta_t
-        extra["wall_w"] = w_m
+    extra = _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall) if profiles else {}
     return res.ChannelResult(
         status=res.OK, message="ok", v_max=v_max, q=q, h_max=h_max, h_max_over_a=h_max / a,
-        w_wall_surface=w_wall, Lambda_mu_s=lambda_eq14(R), nfev=int(nfev),
-        n_outer_steps=int(n_outer), n_shootings=int(n_shoot), **extra, **bagnold, **common)
+        w_wall_surface=w_wall, Lambda_mu_s=lambda_eq14(R), **work, **extra, **bagnold,
+        **common)
+
+
+def _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall):
+    """Axis and wall profiles from the march's samples (Eq. 29; Fig. 10)."""
+    from .physics import matching as mz
+
+    C0 = law.I_ref / d * math.sqrt(g * math.cos(math.radians(common["theta_deg"])))
+    v0 = sc[mz.S_VSTAR]
+    h_m = a * np.exp(prof[:, mz.P_Z])
+    w_m = C0 * a**1.5 * (sc[mz.S_WMAX] - prof[:, mz.P_W])
+    v_m = prof[:, mz.P_V].copy()
+    v_m[-1] = 0.0  # h_max: the end of the march is v = 0 exactly
+    w_m[-1] = 0.0
+    hs_b = np.linspace(0.0, h_b, 41)[:-1]
+    with np.errstate(divide="ignore"):
+        psi = np.log(np.concatenate([np.full(hs_b.size, v0), v_m]))
+    return {
+        "profile_h": np.concatenate([hs_b, h_m]),
+        "profile_w": np.concatenate([w_wall + C0 * v0 * 2.0 / 3.0 * (h_b**1.5 - hs_b**1.5), w_m]),
+        "profile_psi": psi,
+        "wall_y": a * prof[:, mz.P_YW],
+        "wall_w": w_m,
+    }
 
 
 # -------------------------------------------------------------- lines and flow net

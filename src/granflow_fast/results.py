@@ -99,6 +99,11 @@ class ChannelResult:
     zone depth over a for μ = μs, Eq. 14) are set; ``q_paper`` stays the no-slip Eq. 39.
     Profiles: ``profile_h``/``profile_w`` on the axis with ``profile_psi`` = ψ(h) (Eq. 29;
     -inf at h_max), ``wall_y``/``wall_w`` on the wall.
+
+    Work (rough wall): ``nfev`` counts every right-hand-side evaluation of every line
+    trace (profiles included), ``n_traces`` the line traces, ``n_shootings`` the
+    wall-tangency shootings (one per stage of the march) and ``n_outer_steps`` the march's
+    accepted steps.
     """
 
     status: str
@@ -127,6 +132,7 @@ class ChannelResult:
     Lambda_mu_s: float = math.nan
     n_outer_steps: int = 0
     n_shootings: int = 0
+    n_traces: int = 0
     law: object = field(repr=False, default=None)
     profile_h: np.ndarray = field(repr=False, default=None)
     profile_w: np.ndarray = field(repr=False, default=None)

@@ -34,11 +34,47 @@ from ._validate import check_number
 KIND_JOP = 0.0
 KIND_LINEAR = 1.0
 
-#: Below this value of u = sqrt(Y) the Jop integral is summed as a series: the
-#: closed form loses ~5 eps / u**4 to cancellation (1.4e-13 relative at u = 0.3).
-JOP_SERIES_U = 0.5
-#: Relative truncation of the series.
-SERIES_RTOL = 1e-17
+#: Below this value of u = sqrt(Y) the Jop integral is not taken from its closed form,
+#: which loses ~5 eps / u**4 to cancellation (1e-13 relative at u = 0.6, 3e-15 at u = 1).
+JOP_SERIES_U = 1.0
+#: There ``Gn/u²`` and ``u² Gn'/u³`` are Chebyshev expansions in ``x = 2u - 1``.  Both are
+#: analytic for ``|u| < 1`` (power series ``Σ (-1)^n (n+1) u^n / (n+5)`` and
+#: ``Σ (-1)^n (n+1)(n+2) u^n / (n+5)``) and at ``u = 1``; the nearest singularity,
+#: ``u = -1``, is at ``x = -3``, so the coefficients fall like ``5.83^-k``:
+#: ``JOP_CHEB_DEG + 1`` terms by Clenshaw's recurrence.
+JOP_CHEB_DEG = 24
+
+
+def _jop_cheb_samples(x, derivative):
+    """``Gn/u²`` or ``u² Gn'/u³`` at ``u = (x + 1)/2`` from a 40-node Gauss rule for G
+    (numpy; only builds the coefficients, accurate to rounding: the integrand's pole at
+    ``t = -1`` is far from ``[0, u]``)."""
+    u = (np.asarray(x, dtype=float) + 1.0) / 2.0
+    t, wt = np.polynomial.legendre.leggauss(40)
+    tau = 0.5 * (t[None, :] + 1.0) * u[:, None]
+    G = 0.5 * u * np.sum(wt * tau**4 / (1.0 + tau) ** 2, axis=1)
+    Gn = G / u**3
+    if not derivative:
+        return Gn / u**2
+    # u² Gn' = u³/(1+u)² - 3 u Gn
+    return (u**3 / (1.0 + u) ** 2 - 3.0 * u * Gn) / u**3
+
+
+JOP_CHEB_G = np.polynomial.chebyshev.chebinterpolate(
+    lambda x: _jop_cheb_samples(x, False), JOP_CHEB_DEG)
+JOP_CHEB_DG = np.polynomial.chebyshev.chebinterpolate(
+    lambda x: _jop_cheb_samples(x, True), JOP_CHEB_DEG)
+
+
+@njit(cache=True, error_model="numpy")
+def _clenshaw(c, x):
+    """``Σ c_k T_k(x)`` by Clenshaw's recurrence."""
+    b1 = 0.0
+    b2 = 0.0
+    for k in range(c.shape[0] - 1, 0, -1):
+        b1, b2 = 2.0 * x * b1 - b2 + c[k], b1
+    return x * b1 - b2 + c[0]
+
 
 # ---------------------------------------------------------------------------
 # Built-in laws: p = [kind, ...]
@@ -54,28 +90,51 @@ def jop_Gn(u):
     """``G(u) / u³`` with ``G(u) = ∫_0^u t⁴ / (1 + t)² dt``, without cancellation or overflow.
 
     Closed form ``1/3 - r + 3r² + r²/(1+u) - 4 r³ log(1+u)`` (``r = 1/u``) for
-    ``u >= JOP_SERIES_U`` (``1/3`` at ``u = inf``); below, the series
-    ``u² Σ (-1)^n (n+1) u^n / (n+5)``.
+    ``u >= JOP_SERIES_U`` (``1/3`` at ``u = inf``); below, ``u² Σ (-1)^n (n+1) u^n / (n+5)``
+    (as a Chebyshev expansion, ``JOP_CHEB_G``).
     """
     if u >= JOP_SERIES_U:
         if math.isinf(u):
             return 1.0 / 3.0
         r = 1.0 / u
         return 1.0 / 3.0 - r + 3.0 * r * r + r * r / (1.0 + u) - 4.0 * r * r * r * math.log1p(u)
-    total = 0.0
-    power = 1.0
-    n = 0
-    while True:
-        term = (n + 1) * power / (n + 5)
-        if n % 2 == 0:
-            total += term
-        else:
-            total -= term
-        if term <= SERIES_RTOL * total or n > 400:
-            break
-        power *= u
-        n += 1
-    return u * u * total
+    return u * u * _clenshaw(JOP_CHEB_G, 2.0 * u - 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def jop_u2_dGn(u):
+    """``u² dGn/du`` (see :func:`jop_Gn`), without cancellation: 1 at ``u = inf``.
+
+    For ``u >= JOP_SERIES_U`` the derivative of the closed form in ``r = 1/u``
+    (``u² dGn/du = -dGn/dr``): ``1 - 6r - (3r² + 2r³)/(1+r)² + 12 r² log(1+u) - 4r²/(1+r)``;
+    below, ``u³ Σ (-1)^n (n+1)(n+2) u^n / (n+5)`` (Chebyshev, ``JOP_CHEB_DG``).
+    """
+    if u >= JOP_SERIES_U:
+        if math.isinf(u):
+            return 1.0
+        r = 1.0 / u
+        r2 = r * r
+        return (1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r2 * r) / ((1.0 + r) * (1.0 + r))
+                + 12.0 * r2 * math.log1p(u) - 4.0 * r2 / (1.0 + r))
+    return u * u * u * _clenshaw(JOP_CHEB_DG, 2.0 * u - 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def jop_Gn_u2_dGn(u):
+    """``(jop_Gn(u), jop_u2_dGn(u))`` together (one logarithm or one pair of expansions)."""
+    if u >= JOP_SERIES_U:
+        if math.isinf(u):
+            return 1.0 / 3.0, 1.0
+        r = 1.0 / u
+        r2 = r * r
+        L = math.log1p(u)
+        Gn = 1.0 / 3.0 - r + 3.0 * r2 + r2 / (1.0 + u) - 4.0 * r2 * r * L
+        dG = (1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r2 * r) / ((1.0 + r) * (1.0 + r))
+              + 12.0 * r2 * L - 4.0 * r2 / (1.0 + r))
+        return Gn, dG
+    x = 2.0 * u - 1.0
+    u2 = u * u
+    return u2 * _clenshaw(JOP_CHEB_G, x), u2 * u * _clenshaw(JOP_CHEB_DG, x)
 
 
 @njit(cache=True, error_model="numpy")
@@ -104,6 +163,34 @@ def builtin_dmu_I(I, p):
     if p[0] == KIND_JOP:
         return (p[2] - p[1]) * p[3] / ((p[3] + I) * (p[3] + I))
     return p[2]
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_d2mu_I(I, p):
+    """d²μ/dI² of a built-in law."""
+    if p[0] == KIND_JOP:
+        s = p[3] + I
+        return -2.0 * (p[2] - p[1]) * p[3] / (s * s * s)
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_dJn_I(I, p):
+    """``dJn/dI`` of a built-in law, in closed form (finite at ``I = 0``: ``-I_ref μ''(0)/2``)."""
+    if p[0] == KIND_JOP:
+        u = math.inf if I == 0.0 else p[3] / I
+        return (p[2] - p[1]) * jop_u2_dGn(u) / p[3]
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_Jn_dJn_I(I, p):
+    """``(Jn(I), dJn/dI)`` of a built-in law together."""
+    if p[0] == KIND_JOP:
+        u = math.inf if I == 0.0 else p[3] / I
+        Gn, dG = jop_Gn_u2_dGn(u)
+        return -(p[2] - p[1]) * Gn, (p[2] - p[1]) * dG / p[3]
+    return -p[2] * p[3] / 3.0, 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -342,6 +429,10 @@ class CustomLaw(Law):
         Scaling constant ``I_o`` (Sect. 4.1).
     mu_inf : float, optional
         ``μ(I -> ∞)``; by default ``mu(1e300, params)``.  May be ``inf``.
+    d2mu_dI2 : numba.njit function ``d2mu_dI2(I, params) -> float``, optional
+        ``d²μ/dI²``.  Needed for the rough wall: the wall-tangency shooting uses the
+        sensitivities of the iso-velocity lines (variational equations), whose Jacobian
+        contains it.
 
     Notes
     -----
@@ -351,13 +442,13 @@ class CustomLaw(Law):
     calls a function object supplied at run time).
     """
 
-    def __init__(self, mu, dmu_dI, params=(), I_ref=1.0, mu_inf=None):
-        if not isinstance(mu, numba.core.registry.CPUDispatcher) or not isinstance(
-            dmu_dI, numba.core.registry.CPUDispatcher
-        ):
-            raise TypeError("mu and dmu_dI must be numba.njit functions f(I, params)")
+    def __init__(self, mu, dmu_dI, params=(), I_ref=1.0, mu_inf=None, d2mu_dI2=None):
+        funcs = (mu, dmu_dI) + (() if d2mu_dI2 is None else (d2mu_dI2,))
+        if not all(isinstance(f, numba.core.registry.CPUDispatcher) for f in funcs):
+            raise TypeError("mu, dmu_dI and d2mu_dI2 must be numba.njit functions f(I, params)")
         self.mu = mu
         self.dmu_dI = dmu_dI
+        self.d2mu_dI2 = d2mu_dI2
         self.params = np.ascontiguousarray(params, dtype=float).ravel()
         if not np.all(np.isfinite(self.params)):
             raise ValueError("params must be finite")
@@ -366,6 +457,8 @@ class CustomLaw(Law):
             mu0 = float(mu(0.0, self.params))
             d1 = float(dmu_dI(1.0, self.params))
             mu_big = float(mu(1e300, self.params)) if mu_inf is None else float(mu_inf)
+            if d2mu_dI2 is not None:
+                float(d2mu_dI2(1.0, self.params))
         except Exception as exc:  # numba typing errors and the like
             raise TypeError(f"the law functions cannot be called as f(I, params): {exc}") from exc
         if not math.isfinite(mu0) or not d1 > 0.0:

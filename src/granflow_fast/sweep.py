@@ -11,8 +11,7 @@ File format (a directory)
 ``manifest.json``
     ``format`` (``"granflow_fast.sweep"``), ``version``, ``axes`` (the five axes, in grid
     order; ``wall`` as names), ``shape``, ``n_points``, ``chunk_size``, ``n_chunks``,
-    ``settings`` (``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``,
-    ``rtol_rough_near_mu2``, ``near_mu2``),
+    ``settings`` (``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``),
     ``columns``, ``status_codes``, ``done`` (sorted chunk numbers), ``n_done_points``,
     ``complete``, ``runs`` (one entry per start or resume).  Rewritten atomically
     (temporary file, fsync, ``os.replace``) after every chunk.
@@ -58,11 +57,13 @@ KERNEL_MESSAGES = {
     0: "ok",
     1: "no steady flow: tan(theta) outside (mu_s, mu_2), or no fixed point B*(H) = 1/2",
     -10: "the root finder for H* (B* = 1/2) did not converge",
-    -11: "the trace of the Bagnold iso-velocity line failed",
+    -11: "the trace of an iso-velocity line failed",
     -20: "the wall-tangency shooting failed to bracket or converge",
     -21: "no iso-line from this depth can be tangent to the wall",
-    -22: "the outer march in ln h did not reach the end of the flow (v -> 0)",
-    ks.INVARIANT_VIOLATED: "invariant violated: Bagnold line shorter than its chord",
+    -22: "the march in depth did not reach the end of the flow (v -> 0)",
+    ks.INVARIANT_VIOLATED: ("invariant violated: Bagnold line shorter than its chord (no-slip), "
+                            "or the wall depth at h_max differs between the march and the last "
+                            "shooting (rough)"),
 }
 
 WALLS = ("rough", "no-slip")
@@ -73,7 +74,8 @@ INT_COLUMNS = ks.INT_COLUMNS
 COLUMNS = INPUT_COLUMNS + FLOAT_COLUMNS + INT_COLUMNS
 
 FORMAT = "granflow_fast.sweep"
-VERSION = 1
+#: 2: the n_traces column; settings without the near-μ2 tolerance.
+VERSION = 2
 MANIFEST = "manifest.json"
 CHUNK_DIR = "chunks"
 LOCK = "lock"
@@ -100,8 +102,7 @@ class SweepResult(dict):
     shape : tuple
         Grid shape (n_theta, n_mu_s, n_mu_2, n_I0, n_wall); :meth:`grid` reshapes a column.
     settings : dict
-        ``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``,
-        ``rtol_rough_near_mu2``, ``near_mu2``.
+        ``half_width``, ``diameter``, ``g``, ``rtol_rough``, ``rtol_noslip``.
     n_points, n_done : int
         Points in the grid, and points computed so far (``status != -1``).
     complete : bool
@@ -175,24 +176,16 @@ def _wall_axis(wall):
 
 
 def _rtols(rtol, walls):
-    """Tolerances as solve_channel(rtol=...) uses them.
-
-    Returns ``{"rtol_rough", "rtol_noslip", "rtol_rough_near_mu2", "near_mu2"}``: by default
-    a rough point with ``mu_2 - tan θ < near_mu2`` gets the tighter ``rtol_rough_near_mu2``
-    (``api.NEAR_MU2``, ``api.DEFAULT_RTOL_ROUGH_NEAR_MU2``); an explicit rtol is used as is.
-    """
+    """Tolerances as solve_channel(rtol=...) uses them: ``{"rtol_rough", "rtol_noslip"}``."""
     if rtol is None:
-        return {"rtol_rough": api.DEFAULT_RTOL_ROUGH, "rtol_noslip": api.DEFAULT_RTOL,
-                "rtol_rough_near_mu2": api.DEFAULT_RTOL_ROUGH_NEAR_MU2,
-                "near_mu2": api.NEAR_MU2}
+        return {"rtol_rough": api.DEFAULT_RTOL_ROUGH, "rtol_noslip": api.DEFAULT_RTOL}
     from ._validate import check_rtol
 
     if "rough" in walls:
         check_rtol(rtol, lo=1e-11, hi=1e-3)
     if "no-slip" in walls:
         check_rtol(rtol, lo=1e-13, hi=1e-3)
-    return {"rtol_rough": float(rtol), "rtol_noslip": float(rtol),
-            "rtol_rough_near_mu2": float(rtol), "near_mu2": 0.0}
+    return {"rtol_rough": float(rtol), "rtol_noslip": float(rtol)}
 
 
 def _threads(threads):
@@ -268,8 +261,7 @@ def _compute_rows(spec, start, stop, threads):
     with numba_threads(threads):
         ks.solve_points(a_ns, a_r, cols["theta_deg"], cols["mu_s"], cols["mu_2"],
                         cols["I0"], cols["wall"], s["half_width"], s["diameter"], s["g"],
-                        s["rtol_rough"], s["rtol_noslip"], s["rtol_rough_near_mu2"],
-                        s["near_mu2"], fo, io, threads)
+                        s["rtol_rough"], s["rtol_noslip"], fo, io, threads)
     rows = np.empty(n, dtype=_ROW_DTYPE)
     for j, c in enumerate(FLOAT_COLUMNS):
         rows[c] = fo[:, j]

@@ -55,8 +55,8 @@ from numba import njit
 
 from .._numerics.roots import CONVERGED, make_brentq
 from ..integrate import make_solver
-from ..rheology import (builtin_dmu_I, builtin_I_ref, builtin_Jn_I, builtin_mu_I,
-                        builtin_mu_surface)
+from ..rheology import (builtin_d2mu_I, builtin_dJn_I, builtin_dmu_I, builtin_I_ref,
+                        builtin_Jn_dJn_I, builtin_Jn_I, builtin_mu_I, builtin_mu_surface)
 
 HALF_PI = 0.5 * math.pi
 
@@ -96,18 +96,23 @@ TraceWork = namedtuple("TraceWork", "ws1 ws2 y0_1 atol_1 dir_1 term_1 y0_2 atol_
 
 Kernels = namedtuple(
     "Kernels",
-    "mu_I dmu_I Jn_I mu_surface I_ref beta_star beta_max B_star B_max I_eq v_star H_star "
-    "f_over_eta rhs_char trace_line trace_line_dense solve_noslip phase1 phase2 workspaces",
+    "mu_I dmu_I d2mu_I Jn_I dJn_I Jn_dJn_I mu_surface I_ref beta_star dbeta_star beta_max B_star B_max "
+    "I_eq v_star H_star f_over_eta rhs_char trace_line trace_line_dense solve_noslip phase1 "
+    "phase2 workspaces",
 )
 
 
-def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
+def make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, mu_surface, I_ref):
     """Build the compiled kernels for one family of laws.
 
     Parameters
     ----------
-    mu_I, dmu_I, Jn_I : njit functions ``(I, p) -> float``
-        ``μ(I)``, ``dμ/dI`` and ``J(Y)/Y^{3/2}`` at ``Y = (I_ref/I)²``.
+    mu_I, dmu_I, d2mu_I, Jn_I, dJn_I : njit functions ``(I, p) -> float``
+        ``μ(I)``, ``dμ/dI``, ``d²μ/dI²``, ``Jn = J(Y)/Y^{3/2}`` at ``Y = (I_ref/I)²`` and
+        ``dJn/dI``.  The second derivatives serve only the sensitivities of the
+        rough-wall shooting (:mod:`.tangency`).
+    Jn_dJn_I : njit function ``(I, p) -> (float, float)``
+        ``(Jn, dJn/dI)`` together (the built-in laws share their logarithm).
     mu_surface : njit function ``(p) -> float``
         ``μ(I -> ∞)``, possibly ``inf``.
     I_ref : njit function ``(p) -> float``
@@ -120,6 +125,15 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
         """β* = v B*: the line from depth ``H = 1/v²`` reaches the surface (corrected Eq. 28)."""
         I_H = I_ref(p) * v
         return (mu_I(I_H, p) - tan_theta) / (2.0 * Jn_I(I_H, p))
+
+    @njit(cache=False, error_model="numpy")
+    def dbeta_star(v, tan_theta, p):
+        """``dβ*/dv = I_ref (μ'(I_H) - 2 β* Jn'(I_H)) / (2 Jn(I_H))``, ``I_H = I_ref v``."""
+        Ir = I_ref(p)
+        I_H = Ir * v
+        Jn = Jn_I(I_H, p)
+        bs = (mu_I(I_H, p) - tan_theta) / (2.0 * Jn)
+        return Ir * (dmu_I(I_H, p) - 2.0 * bs * dJn_I(I_H, p)) / (2.0 * Jn)
 
     @njit(cache=False, error_model="numpy")
     def beta_max(v, tan_theta, p):
@@ -369,13 +383,13 @@ def make_kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref):
             return TRACE_FAILED, H, Bm, math.nan, math.nan, math.nan, nfev
         return OK, H, Bm, xi, ell, area, nfev
 
-    return Kernels(mu_I, dmu_I, Jn_I, mu_surface, I_ref, beta_star, beta_max, B_star, B_max,
-                   I_eq, v_star, H_star, f_over_eta, rhs1, trace_line, trace_line_dense,
-                   solve_noslip, phase1, phase2, workspaces)
+    return Kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, mu_surface, I_ref, beta_star, dbeta_star,
+                   beta_max, B_star, B_max, I_eq, v_star, H_star, f_over_eta, rhs1, trace_line,
+                   trace_line_dense, solve_noslip, phase1, phase2, workspaces)
 
 
-BUILTIN = make_kernels(builtin_mu_I, builtin_dmu_I, builtin_Jn_I, builtin_mu_surface,
-                       builtin_I_ref)
+BUILTIN = make_kernels(builtin_mu_I, builtin_dmu_I, builtin_d2mu_I, builtin_Jn_I,
+                       builtin_dJn_I, builtin_Jn_dJn_I, builtin_mu_surface, builtin_I_ref)
 
 _B_star = BUILTIN.B_star
 _B_max = BUILTIN.B_max

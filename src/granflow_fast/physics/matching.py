@@ -1,25 +1,39 @@
-"""The wall-slip matching zone by nested shooting (de Ryck et al., Sect. 4.2.2).
+"""The wall-slip matching zone: Newton shooting inside a march in depth (Sect. 4.2.2).
 
-Below the Bagnold zone, iso-velocity lines start on the axis at depth ``h > h_B``
-and arrive tangent to a rough wall: ``α = π/2`` at ``x = a``, i.e. ``X = aH/h``.
+Below the Bagnold zone, iso-velocity lines start on the axis at depth ``h > h_B`` and
+arrive tangent to a rough wall: ``α = π/2`` at ``x = a``, i.e. ``ξ_t = x_t/h = a/h``.
 
-Inner shooting (per depth): for given ``v = e^ψ = 1/sqrt(H)`` and ``z = ln(h/a)`` find
-``β = B v`` such that the line's tangency abscissa is ``ξ_t = x_t/h = a/h = e^{-z}``.
-The unknown is ``δ = β*(v) - β > 0`` (``δ -> 0`` as the tangency point rises to
-the surface), so that ``c0 = F(0)/H = 2 Jn(I_H) δ`` (< 0) is free of cancellation.
+Inner shooting (per depth).  For given ``v = e^ψ = 1/sqrt(H)`` and ``z = ln(h/a)`` find
+``δ = β*(v) - β > 0`` (``β = B v``) with the residual
 
-Outer integration (Eq. 30 written for v): ``dv/dz = β(v, z) - v/2`` from the Bagnold
-fixed point ``(z_B, v*)``.  With ``v`` rather than ψ the end of the flow is regular:
-``ψ -> -∞`` at a finite depth is ``v -> 0`` with a finite slope (``B -> -∞`` while
-``β = B v`` stays finite), so ``h_max`` is the root of an event, not the result of
-cutting the march at a large ``H``.  Two more components accumulate the velocity and
-the flux (lengths in units of a, ``C0 = I_ref sqrt(g cos θ)/d`` factored out):
+.. math::  r(δ) = \\ln ξ_t(δ, v) + z = 0 .
 
-* ``W(z) = ∫_{z_B}^z e^{3z'/2} v dz'``, so ``w(0, h) = C0 a^{3/2} (W(z_max) - W(z))``
-  from ``dw/dh = φ(h) = -C0 sqrt(h) v`` (Eq. 29) and ``w(0, h_max) = 0``;
-* ``Q(z) = ∫_{z_B}^z e^{7z'/2} A(z') v dz'``, with ``A = A_half/h²`` the scaled area
-  between the surface, the wall and the line, so that the flux per unit width is
-  ``q = (1/a) ∫ A_half |φ| dh`` (integration by parts of ``(1/2a) ∫ w dA``).
+``r`` decreases with δ, from ``ln ξ_s(v) + z`` at ``δ = 0`` (the line that reaches the
+surface) to ``-∞``.  :func:`make_matching`'s ``shoot`` runs a safeguarded Newton
+iteration on it with ``∂r/∂δ`` from the variational equations of the line
+(:mod:`.tangency`), from a predictor: the quadratic model of δ(z, v) at the last root,
+whose gradient is the implicit-function theorem's ``∇δ = -(1, ∂ln ξ_t/∂v) / (∂ln ξ_t/∂δ)``
+and whose Hessian is built by symmetric rank-one updates from the gradients of successive
+roots.  The iteration stops when the error left after one more Newton correction,
+``|r''| r² / (2 r'²)``, is below the traces' own accuracy; that correction is applied to
+δ and, to first order, to the tangency depth and the area, without another trace.  A
+bracketing Illinois iteration is the fallback (counted).
+
+Outer march (Eq. 30 written for v).  From the Bagnold fixed point ``(z_B, v*)``:
+
+* part A, in z: ``dv/dz = β - v/2`` with ``β = β*(v) - δ(v, z)``, until a terminal event
+  ``v = v_sw`` where the end of the flow is close at the current slope;
+* part B, in ``s = sqrt(v)`` from ``sqrt(v_sw)`` down to 0 exactly:
+  ``dz/ds = 2s/(β - v/2)``.  ``h_max`` (``ψ -> -∞``) is the end of the interval, a regular
+  point: no trial stage goes past it.  (In v itself the march would have a ``v³ ln v``
+  term, from ``Jn`` at small I, and lose smoothness at the end.)
+
+Both carry ``W(z) = ∫ e^{3z'/2} v dz'`` and ``Q(z) = ∫ e^{7z'/2} A v dz'`` (lengths in
+units of a, ``C0 = I_ref sqrt(g cos θ)/d`` factored out), so that
+``w(0, h) = C0 a^{3/2} (W(z_max) - W(z))`` (Eq. 29, ``w(0, h_max) = 0``) and
+``q = (1/a) ∫ A_half |φ| dh``, and the wall depth of the line ``Y_w = e^z η_t = y_t/a``
+(left out of the error norm; its derivative follows from the implicit-function theorem).
+The profiles are the march's accepted steps and their dense output.
 """
 
 from __future__ import annotations
@@ -32,291 +46,580 @@ from numba import njit
 
 from ..integrate import make_solver
 from . import characteristics as ch
+from . import tangency as tg
 
-#: Tolerance of the line traces relative to the outer tolerance (the outer
-#: right-hand side must be smooth to well below the outer tolerance).
-INNER_RTOL_FACTOR = 1e-3
-#: Shooting: bracket growth and iteration limit.
+#: Tolerance of the line traces relative to the outer tolerance.
+INNER_RTOL_FACTOR = 0.1
+#: Newton: iterations before the fallback, and the acceptance: the error left after the
+#: final correction must be below ACCEPT times the trace tolerance.
+NEWTON_MAX = 8
+ACCEPT = 0.1
+#: Safety factor on the curvature remembered from earlier shootings.
+CURVATURE_SAFETY = 4.0
+#: Fallback bracketing: growth of the bracket and iteration limits.
 GROW = 2.0
 MAX_BRACKET = 200
 MAX_SHOOT_ITER = 100
-#: A shooting whose best line (δ = 0, reaching the surface) falls short of the wall by less
-#: than this many trace tolerances (in ln ξ) is the start of the matching zone.
+#: The line that reaches the surface (δ = 0) falls short of the wall by less than this many
+#: trace tolerances (in ln ξ): the start of the matching zone.
 START_SLACK = 100.0
-#: Secant steps tried from the previous root before falling back to bracketing.
-SECANT_ITER = 6
-#: Outer march: largest ln(h_max / h_B) considered.
+#: Outer march: largest ln(h_max / h_B) considered, and step limit of each part.
 Z_SPAN = 12.0
 OUTER_MAX_STEPS = 10_000
+#: Part A ends at v = v_sw once v = 0 is within SWITCH_REACH (in z) at the current slope;
+#: the first v_sw is SWITCH_FIRST v*, later ones at most SWITCH_SHRINK times the last.
+SWITCH_REACH = 0.5
+SWITCH_FIRST = 0.5
+SWITCH_SHRINK = 0.25
+MAX_SWITCHES = 200
+#: atol of z (part B) relative to rtol: the relative error of h_max.
+ATOL_Z = 0.1
+#: atol of v (part A) relative to rtol v*, and of W and Q relative to rtol times their
+#: natural scales v* e^{3 z_B/2} and v* A_B e^{7 z_B/2}.
+ATOL_V = 1e-6
+ATOL_WQ = 1e-2
+#: First step of part A at the fixed point, where dv/dz = 0: v* - v ~ x²/ln(1/x)
+#: (x = z - z_B), see :func:`make_matching`.
+FIRST_STEP_PROBE = 1e-3
+FIRST_STEP_FACTOR = 1.0
+#: Dense samples per accepted step in the profiles (plus the step's end).
+PROFILE_SUB = 4
 
 SHOOT_FAILED = -20
 NO_TANGENCY = -21
 OUTER_FAILED = -22
 
-Matching = namedtuple("Matching", "xi_t shoot shoot_many outer_rhs outer solve_rough")
+# Slots of the shooting result `res`.
+R_DELTA = 0
+R_AREA = 1
+R_ETA = 2
+R_GD = 3
+R_GV = 4
+R_ETA_D = 5
+R_ETA_V = 6
+N_RES = 7
+# Slots of the predictor `model`: the last root (z, v, δ), its gradient, the Hessian
+# estimate, the number of roots so far and the curvature |r''|/r'² remembered.
+M_Z = 0
+M_V = 1
+M_D = 2
+M_GZ = 3
+M_GV = 4
+M_H11 = 5
+M_H12 = 6
+M_H22 = 7
+M_N = 8
+M_C2 = 9
+N_MODEL = 10
+# Slots of the counters.
+C_SHOOT = 0     # shootings (outer right-hand-side calls)
+C_TRACE = 1     # line traces
+C_NFEV = 2      # right-hand-side evaluations of the traces
+C_FALLBACK = 3  # shootings that needed the bracketing fallback
+C_STATUS = 4    # status of the last failed shooting
+C_SINGLE = 5    # shootings settled by one trace
+N_COUNTERS = 6
+# Columns of the profile samples: z = ln(h/a), v, W, Y_w = y_t/a.
+P_Z = 0
+P_V = 1
+P_W = 2
+P_YW = 3
+N_PROFILE_COLS = 4
+# Slots of the scalar outputs of solve_rough.
+S_VSTAR = 0
+S_ZB = 1
+S_XIS = 2
+S_AB = 3
+S_ZMAX = 4
+S_WMAX = 5
+S_QMAX = 6
+S_VSW = 7
+S_ETA_END = 8   # η_t of the last line (v = 0), from its shooting
+S_YW_END = 9    # Y_w = y_t/a there, from the march (its derivative, integrated)
+N_SCALARS = 10
+# Slots of the integer outputs of solve_rough (besides the counters).
+K_STEPS_A = 0
+K_STEPS_B = 1
+K_REJ_A = 2
+K_REJ_B = 3
+K_SWITCHES = 4
+N_STEPS_INFO = 5
+
+Matching = namedtuple("Matching", "xi_t shoot shoot_many rhs_a rhs_b part_a part_b "
+                                  "solve_rough workspaces")
 
 
-def make_matching(K):
-    """Build the matching-zone kernels on a :func:`characteristics.make_kernels` set."""
+def make_matching(K, T=None):
+    """Build the matching-zone kernels on a :func:`characteristics.make_kernels` set ``K``
+    and its :func:`tangency.make_tangency` set ``T`` (built here if not given)."""
+    if T is None:
+        T = tg.make_tangency(K)
     beta_star = K.beta_star
     beta_max = K.beta_max
-    trace_line = K.trace_line
-    Jn_I = K.Jn_I
-    I_ref = K.I_ref
+    trace = T.trace
+
+    @njit(cache=False, error_model="numpy")
+    def workspaces():
+        return (T.workspaces(), np.zeros(tg.N_OUT), np.zeros(N_RES), np.zeros(N_MODEL),
+                np.zeros(N_COUNTERS, dtype=np.int64))
 
     @njit(cache=False, error_model="numpy")
     def xi_t(delta, v, tan_theta, p, rtol, tw, out):
-        """Tangency abscissa ``ξ_t = x_t/h`` of the line with ``β = β*(v) - δ``.
+        """Trace the line ``β = β*(v) - δ`` (``out``: :mod:`.tangency` slots); a status."""
+        return trace(tan_theta, delta, v, p, rtol, tw, out)
 
-        ``out`` receives ``(ξ_t, η_t, area, nfev)``; returns a status.  ``δ = 0`` is the
-        line that reaches the surface (its end is the limit of the tangency point).
-        """
-        bs = beta_star(v, tan_theta, p)
-        beta = bs - delta
-        c0 = 2.0 * Jn_I(I_ref(p) * v, p) * delta  # = μ(I_H) - tanθ - 2βJn(I_H), β = β* - δ
-        st, kind, xi, eta, ell, area, nfev = trace_line(tan_theta, beta, v, c0, p, rtol,
-                                                        ch.ETA_SWITCH, tw)
-        out[3] += nfev
-        if st != ch.OK:
-            return st
-        out[0] = xi
-        out[1] = eta
-        out[2] = area
-        return ch.OK
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _residual(z, out):
+        return math.log(out[tg.XI]) + z
 
     @njit(cache=False, error_model="numpy")
-    def shoot(v, z, tan_theta, p, rtol, tw, guess, out):
-        """Solve ``ξ_t(δ) = e^{-z}`` for δ.
+    def _remember(z, v, delta, res, model):
+        # the new root with its implicit-function gradient; SR1 update of the Hessian
+        gd = res[R_GD]
+        if math.isinf(gd) or not gd < 0.0:
+            gz = 0.0
+            gv = 0.0
+        else:
+            gz = -1.0 / gd
+            gv = -res[R_GV] / gd
+        if model[M_N] > 0.0 and math.isfinite(gd):
+            s1 = z - model[M_Z]
+            s2 = v - model[M_V]
+            y1 = gz - model[M_GZ]
+            y2 = gv - model[M_GV]
+            r1 = y1 - (model[M_H11] * s1 + model[M_H12] * s2)
+            r2 = y2 - (model[M_H12] * s1 + model[M_H22] * s2)
+            den = r1 * s1 + r2 * s2
+            if abs(den) > 1e-8 * math.hypot(r1, r2) * math.hypot(s1, s2):
+                model[M_H11] += r1 * r1 / den
+                model[M_H12] += r1 * r2 / den
+                model[M_H22] += r2 * r2 / den
+        model[M_Z] = z
+        model[M_V] = v
+        model[M_D] = delta
+        model[M_GZ] = gz
+        model[M_GV] = gv
+        model[M_N] += 1.0
 
-        First secant steps from the previous root and slope (``guess = [δ, dg/dδ]``, updated),
-        which converge in two or three traces along the march; if they leave the domain or
-        stall, the bracketing solver :func:`shoot_bracket`.  ``out`` receives
-        ``(ξ_t, η_t, area, nfev)`` at the root.  Returns ``(status, δ)``.
-        """
-        if guess[0] > 0.0 and guess[1] < 0.0:
-            target = -z
-            d_min = max(0.0, beta_star(v, tan_theta, p) - beta_max(v, tan_theta, p))
-            d0 = guess[0]
-            if d0 > d_min:
-                st = xi_t(d0, v, tan_theta, p, rtol, tw, out)
-                if st == ch.OK:
-                    g0 = math.log(out[0]) - target
-                    slope = guess[1]
-                    for _ in range(SECANT_ITER):
-                        if abs(g0) <= 0.1 * rtol:
-                            guess[0] = d0
-                            return ch.OK, d0
-                        d1 = d0 - g0 / slope
-                        if not d1 > d_min:
-                            break
-                        st = xi_t(d1, v, tan_theta, p, rtol, tw, out)
-                        if st != ch.OK:
-                            break
-                        g1 = math.log(out[0]) - target
-                        if g1 != g0:
-                            new_slope = (g1 - g0) / (d1 - d0)
-                            if new_slope < 0.0:
-                                slope = new_slope
-                        d0 = d1
-                        g0 = g1
-                    if abs(g0) <= 0.1 * rtol:
-                        guess[0] = d0
-                        guess[1] = slope
-                        return ch.OK, d0
-        return shoot_bracket(v, z, tan_theta, p, rtol, tw, guess, out)
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _predict(z, v, model):
+        s1 = z - model[M_Z]
+        s2 = v - model[M_V]
+        return (model[M_D] + model[M_GZ] * s1 + model[M_GV] * s2
+                + 0.5 * (model[M_H11] * s1 * s1 + 2.0 * model[M_H12] * s1 * s2
+                         + model[M_H22] * s2 * s2))
+
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _settle(delta, step, out, res):
+        # the root δ + step, with the first-order correction of what the trace gave at δ
+        res[R_DELTA] = delta + step
+        res[R_AREA] = out[tg.AREA] + out[tg.AREA_DELTA] * step
+        res[R_ETA] = out[tg.ETA] + out[tg.ETA_DELTA] * step
+        res[R_GD] = out[tg.G_DELTA]
+        res[R_GV] = out[tg.G_V]
+        res[R_ETA_D] = out[tg.ETA_DELTA]
+        res[R_ETA_V] = out[tg.ETA_V]
+
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _settle_surface(out, res):
+        # δ = 0: the line that reaches the surface ends at the wall's surface point
+        res[R_DELTA] = 0.0
+        res[R_AREA] = out[tg.AREA]
+        res[R_ETA] = 0.0
+        res[R_GD] = -math.inf
+        res[R_GV] = 0.0
+        res[R_ETA_D] = 0.0
+        res[R_ETA_V] = 0.0
 
     @njit(cache=False, error_model="numpy")
-    def shoot_bracket(v, z, tan_theta, p, rtol, tw, guess, out):
-        """Solve ``ξ_t(δ) = e^{-z}`` for δ by bracketing and Illinois regula falsi in ln ξ_t.
+    def _trace_counted(delta, v, tan_theta, p, rtol, tw, out, counters):
+        out[tg.NFEV] = 0.0
+        st = trace(tan_theta, delta, v, p, rtol, tw, out)
+        counters[C_TRACE] += 1
+        counters[C_NFEV] += int(out[tg.NFEV])
+        return st
 
-        ``guess`` holds the previous δ (the bracket grows from it) and receives the new
-        root and the slope of the last bracket.
+    @njit(cache=False, error_model="numpy")
+    def shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters):
+        """Solve ``r(δ) = ln ξ_t(δ, v) + z = 0`` (module docstring); ``res`` gets the root.
+
+        Returns a status: ``ch.OK``, ``NO_TANGENCY`` (no line from this depth is tangent
+        to the wall) or ``SHOOT_FAILED``.
         """
-        target = -z  # ln(a/h)
-        bs = beta_star(v, tan_theta, p)
-        bm = beta_max(v, tan_theta, p)
-        d_min = max(0.0, bs - bm)  # β must stay below β_max
-        # lower end: δ = d_min, or just above it when β_max < β* (ξ_t large there, g > 0;
-        # a line too close to β_max may exhaust the step limit: back off tenfold)
-        d_lo = d_min
-        eps = 0.0 if d_min == 0.0 else 1e-12 * max(1.0, abs(bs))
-        st = xi_t(d_lo + eps, v, tan_theta, p, rtol, tw, out)
-        k = 0
-        while st != ch.OK and k < 30:
-            eps = 10.0 * eps if eps > 0.0 else 1e-12 * max(1.0, abs(bs))
-            st = xi_t(d_lo + eps, v, tan_theta, p, rtol, tw, out)
-            k += 1
-        d_lo += eps
-        if st != ch.OK:
-            return SHOOT_FAILED, math.nan
-        g_lo = math.log(out[0]) - target
-        if g_lo <= 0.0:
-            if d_lo == 0.0 and g_lo > -START_SLACK * rtol:
-                # the start of the matching zone (tangency at the surface), to within the
-                # trace tolerance: the line from this depth that reaches the surface ends at
-                # the wall.  Near μ2 the march creeps along this boundary (β ≈ β* ≈ v/2), where
-                # the traces' rtol-level noise can put a trial stage just outside it.
-                return ch.OK, 0.0
-            return NO_TANGENCY, math.nan
-        # upper end: grow from the guess until ξ_t < target (g < 0)
-        step = max(guess[0] - d_lo, 1e-6 * (1.0 + abs(bs)))
-        d_hi = d_lo + step
-        k = 0
-        while True:
-            st = xi_t(d_hi, v, tan_theta, p, rtol, tw, out)
-            if st == ch.OK:
-                g_hi = math.log(out[0]) - target
-                if g_hi < 0.0:
-                    break
-                d_lo = d_hi
-                g_lo = g_hi
-            step *= GROW
-            d_hi = d_lo + step
-            k += 1
-            if k > MAX_BRACKET:
-                return SHOOT_FAILED, math.nan
-        # Illinois regula falsi on g(δ) = ln ξ_t(δ) - ln(a/h), decreasing in δ
-        side = 0
-        d = d_hi
-        for _ in range(MAX_SHOOT_ITER):
-            d = (d_lo * g_hi - d_hi * g_lo) / (g_hi - g_lo)
-            if not (d_lo < d < d_hi):
-                d = 0.5 * (d_lo + d_hi)
-            st = xi_t(d, v, tan_theta, p, rtol, tw, out)
+        counters[C_SHOOT] += 1
+        if model[M_N] > 0.0 and z == model[M_Z] and v == model[M_V]:
+            return ch.OK  # the last root: res still holds it
+        d_min = max(0.0, beta_star(v, tan_theta, p) - beta_max(v, tan_theta, p))
+        lo = d_min
+        hi = math.inf
+        r_lo = math.nan
+        r_hi = math.nan
+        d = _predict(z, v, model) if model[M_N] > 0.0 else 0.0
+        if not d > lo:
+            d = lo + 0.5 * (model[M_D] - lo) if model[M_D] > lo else lo
+        c2 = CURVATURE_SAFETY * model[M_C2] if model[M_C2] > 0.0 else math.inf
+        d_prev = math.nan
+        gd_prev = math.nan
+        for it in range(NEWTON_MAX):
+            st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters)
             if st != ch.OK:
-                return SHOOT_FAILED, math.nan
-            g = math.log(out[0]) - target
-            if abs(g) <= 0.1 * rtol or d_hi - d_lo <= 4e-16 * d_hi:
-                guess[0] = d
-                guess[1] = (g_hi - g_lo) / (d_hi - d_lo) if side != 0 else -1.0
-                return ch.OK, d
-            if g > 0.0:
-                d_lo = d
-                g_lo = g
+                break
+            r = _residual(z, out)
+            if d == 0.0:
+                # the surface line (∂r/∂δ = -∞): the root is 0, or above it
+                if r <= 0.0:
+                    if r > -START_SLACK * rtol:
+                        _settle_surface(out, res)
+                        _remember(z, v, 0.0, res, model)
+                        if it == 0:
+                            counters[C_SINGLE] += 1
+                        return ch.OK
+                    return NO_TANGENCY
+                r_lo = r
+                d = model[M_D] if model[M_D] > 0.0 else 1e-6
+                continue
+            gd = out[tg.G_DELTA]
+            if r > 0.0:
+                lo = d
+                r_lo = r
+            else:
+                hi = d
+                r_hi = r
+            if not (gd < 0.0 and math.isfinite(gd)):
+                break
+            step = -r / gd
+            if d_prev == d_prev and d != d_prev:
+                c2 = abs((gd - gd_prev) / (d - d_prev)) / (gd * gd)
+            if 0.5 * c2 * r * r <= ACCEPT * rtol:
+                _settle(d, step, out, res)
+                if c2 < math.inf and it > 0:
+                    model[M_C2] = c2
+                _remember(z, v, res[R_DELTA], res, model)
+                if it == 0:
+                    counters[C_SINGLE] += 1
+                return ch.OK
+            d_prev = d
+            gd_prev = gd
+            d_new = d + step
+            if not (lo < d_new < hi):
+                d_new = 0.5 * (lo + hi) if hi < math.inf else lo + 2.0 * (d - lo) + 1e-300
+            d = d_new
+        counters[C_FALLBACK] += 1
+        return _shoot_bracket(v, z, tan_theta, p, rtol, tw, out, res, model, counters, d_min,
+                              lo, r_lo, hi, r_hi)
+
+    @njit(cache=False, error_model="numpy")
+    def _shoot_bracket(v, z, tan_theta, p, rtol, tw, out, res, model, counters, d_min,
+                       lo, r_lo, hi, r_hi):
+        # Illinois regula falsi on r(δ) (decreasing), from what Newton left
+        if not r_lo == r_lo:
+            # lower end: δ = d_min, or just above it when β_max < β* (ξ_t large there; a
+            # line too close to β_max may exhaust the step limit: back off tenfold)
+            bs = beta_star(v, tan_theta, p)
+            eps = 0.0 if d_min == 0.0 else 1e-12 * max(1.0, abs(bs))
+            st = _trace_counted(d_min + eps, v, tan_theta, p, rtol, tw, out, counters)
+            k = 0
+            while st != ch.OK and k < 30:
+                eps = 10.0 * eps if eps > 0.0 else 1e-12 * max(1.0, abs(bs))
+                st = _trace_counted(d_min + eps, v, tan_theta, p, rtol, tw, out, counters)
+                k += 1
+            if st != ch.OK:
+                counters[C_STATUS] = SHOOT_FAILED
+                return SHOOT_FAILED
+            lo = d_min + eps
+            r_lo = _residual(z, out)
+            if r_lo <= 0.0:
+                if lo == 0.0 and r_lo > -START_SLACK * rtol:
+                    _settle_surface(out, res)
+                    _remember(z, v, 0.0, res, model)
+                    return ch.OK
+                return NO_TANGENCY
+        if not r_hi == r_hi:
+            step = max(model[M_D] - lo, 1e-6 * (1.0 + abs(lo)))
+            k = 0
+            while True:
+                hi = lo + step
+                st = _trace_counted(hi, v, tan_theta, p, rtol, tw, out, counters)
+                if st == ch.OK:
+                    r_hi = _residual(z, out)
+                    if r_hi < 0.0:
+                        break
+                    lo = hi
+                    r_lo = r_hi
+                step *= GROW
+                k += 1
+                if k > MAX_BRACKET:
+                    counters[C_STATUS] = SHOOT_FAILED
+                    return SHOOT_FAILED
+        side = 0
+        for _ in range(MAX_SHOOT_ITER):
+            d = (lo * r_hi - hi * r_lo) / (r_hi - r_lo)
+            if not (lo < d < hi):
+                d = 0.5 * (lo + hi)
+            st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters)
+            if st != ch.OK:
+                counters[C_STATUS] = SHOOT_FAILED
+                return SHOOT_FAILED
+            r = _residual(z, out)
+            gd = out[tg.G_DELTA]
+            step = -r / gd if gd < 0.0 and math.isfinite(gd) else 0.0
+            if abs(r) <= ACCEPT * rtol or hi - lo <= 4e-16 * hi:
+                _settle(d, step, out, res)
+                _remember(z, v, res[R_DELTA], res, model)
+                return ch.OK
+            if r > 0.0:
+                lo = d
+                r_lo = r
                 if side == 1:
-                    g_hi *= 0.5
+                    r_hi *= 0.5
                 side = 1
             else:
-                d_hi = d
-                g_hi = g
+                hi = d
+                r_hi = r
                 if side == -1:
-                    g_lo *= 0.5
+                    r_lo *= 0.5
                 side = -1
-        return SHOOT_FAILED, math.nan
+        counters[C_STATUS] = SHOOT_FAILED
+        return SHOOT_FAILED
+
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _wall_rate(z, k, res):
+        # d(e^z η_t)/dz along the march: δ' = -(1 + ∂ln ξ_t/∂v v')/(∂ln ξ_t/∂δ)
+        gd = res[R_GD]
+        if math.isinf(gd):
+            return 0.0
+        dd = -(1.0 + res[R_GV] * k) / gd
+        return math.exp(z) * (res[R_ETA] + res[R_ETA_D] * dd + res[R_ETA_V] * k)
 
     @njit(cache=False, error_model="numpy")
-    def outer_rhs(z, y, dydt, tan_theta, p, rtol_in, tw, guess, out, counters):
-        # state (v, W, Q); v is clamped at 0 for trial stages past h_max
-        v = max(y[0], 0.0)
-        if v == 0.0:
-            v = 0.0
-        out[3] = 0.0
-        st, delta = shoot(v, z, tan_theta, p, rtol_in, tw, guess, out)
-        counters[0] += out[3]
-        counters[1] += 1
+    def rhs_a(z, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, v_sw):
+        # part A: state (v, W, Q, Y_w) in z
+        v = y[0]
+        st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters) if v > 0.0 else (
+            SHOOT_FAILED)
         if st != ch.OK:
-            dydt[0] = math.nan
-            dydt[1] = math.nan
-            dydt[2] = math.nan
-            counters[2] = st
+            counters[C_STATUS] = st
+            for i in range(4):
+                dydt[i] = math.nan
             return
-        beta = beta_star(v, tan_theta, p) - delta
-        if delta == 0.0:
-            # tangency at the surface: the Bagnold line of this v
-            out[1] = 0.0
-        A = out[2] + out[0] * out[1]  # ∫ ξ dη + ξ_t η_t: half area / h² (surface, wall, line)
-        dydt[0] = beta - 0.5 * y[0]
-        dydt[1] = math.exp(1.5 * z) * v
-        dydt[2] = math.exp(3.5 * z) * A * v
+        k = beta_star(v, tan_theta, p) - res[R_DELTA] - 0.5 * v
+        e = math.exp(1.5 * z)
+        dydt[0] = k
+        dydt[1] = e * v
+        dydt[2] = e * math.exp(2.0 * z) * res[R_AREA] * v
+        dydt[3] = _wall_rate(z, k, res)
 
     @njit(cache=False, error_model="numpy")
-    def ev_vanish(z, y, tan_theta, p, rtol_in, tw, guess, out, counters):
-        return y[0]
+    def ev_switch(z, y, tan_theta, p, rtol, tw, out, res, model, counters, v_sw):
+        return y[0] - v_sw[0]
 
-    outer = make_solver(outer_rhs, events=(ev_vanish,), inplace=True)
+    part_a = make_solver(rhs_a, events=(ev_switch,), inplace=True)
 
     @njit(cache=False, error_model="numpy")
-    def solve_rough(tan_theta, p, rtol, dense):
+    def rhs_b(s, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, v_sw):
+        # part B: state (z, W, Q, Y_w) in s = sqrt(v), down to s = 0.  The right-hand side
+        # of the march has a v³ ln v term (from Jn at small I, rheology.jop_Gn): smooth in s
+        v = s * s
+        z = y[0]
+        st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters)
+        k = beta_star(v, tan_theta, p) - res[R_DELTA] - 0.5 * v if st == ch.OK else math.nan
+        if not k < 0.0:
+            counters[C_STATUS] = st if st != ch.OK else OUTER_FAILED
+            for i in range(4):
+                dydt[i] = math.nan
+            return
+        e = math.exp(1.5 * z)
+        c = 2.0 * s / k  # dz/ds
+        dydt[0] = c
+        dydt[1] = e * v * c
+        dydt[2] = e * math.exp(2.0 * z) * res[R_AREA] * v * c
+        dydt[3] = _wall_rate(z, k, res) * c
+
+    part_b = make_solver(rhs_b, inplace=True)
+
+    @njit(cache=False, error_model="numpy")
+    def _append(prof, m, ts, ys, Qs, in_z, tmp):
+        # PROFILE_SUB dense samples per accepted step (and the last end), as (z, v, W, Y_w)
+        if prof.shape[0] < m + PROFILE_SUB * (ts.shape[0] - 1) + 1:
+            bigger = np.empty((2 * prof.shape[0] + PROFILE_SUB * ts.shape[0] + 1,
+                               N_PROFILE_COLS))
+            bigger[:m] = prof[:m]
+            prof = bigger
+        for i in range(ts.shape[0] - 1):
+            h = ts[i + 1] - ts[i]
+            for j in range(PROFILE_SUB):
+                t = ts[i] + h * j / PROFILE_SUB
+                part_a.dense_eval(t, ts[i], h, ys[i], Qs[i], tmp)
+                _row(prof, m, t, tmp, in_z)
+                m += 1
+        _row(prof, m, ts[-1], ys[-1], in_z)
+        return prof, m + 1
+
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _row(prof, m, t, y, in_z):
+        if in_z:
+            prof[m, P_Z] = t
+            prof[m, P_V] = y[0]
+        else:
+            prof[m, P_Z] = y[0]
+            prof[m, P_V] = t * t
+        prof[m, P_W] = y[1]
+        prof[m, P_YW] = y[3]
+
+    @njit(cache=False, error_model="numpy")
+    def _first_step(z_B, v0, tan_theta, p, rtol, rtol_in, tw, out, res, model, counters):
+        # The solution leaves the fixed point as v* - v ~ c x²/ln(1/x): probe the slope at
+        # x = FIRST_STEP_PROBE and take the step whose quadratic part is rtol v*.
+        x = FIRST_STEP_PROBE
+        st = shoot(v0, z_B + x, tan_theta, p, rtol_in, tw, out, res, model, counters)
+        if st != ch.OK:
+            return x
+        k = abs(beta_star(v0, tan_theta, p) - res[R_DELTA] - 0.5 * v0)
+        if not k > 0.0:
+            return x
+        # v' ≈ -2c x/ln(1/x): c = k ln(1/x)/(2x); c h²/ln(1/h) = rtol v* (with ln(1/h) ≈ ln(1/x))
+        return FIRST_STEP_FACTOR * math.sqrt(2.0 * rtol * v0 * x / k)
+
+    @njit(cache=False, error_model="numpy")
+    def solve_rough(tan_theta, p, rtol, rtol_in, dense):
         """The rough-wall solution in scaled variables.
 
-        Returns ``(status, v*, z_B, xi_s, a_B, z_max, W_max, Q_max, n_outer, nfev, n_shoot,
-        zs, ys, Qs)``: the Bagnold fixed point, ``z_B = ln(h_B/a)``, the Bagnold line's
-        ``ξ_s`` and area, ``z_max = ln(h_max/a)``, the accumulated integrals at ``h_max``,
-        work counters, and the outer trajectory with its dense-output coefficients (only
-        when ``dense``).
+        ``rtol`` is the tolerance of the march, ``rtol_in`` that of the line traces (the
+        API uses ``INNER_RTOL_FACTOR rtol``).
+
+        Returns ``(status, scalars, counters, steps, profile)``: ``scalars`` (``S_*``
+        slots: v*, z_B = ln(h_B/a), the Bagnold line's ξ_s and area, z_max = ln(h_max/a),
+        W and Q at h_max, the switch v_sw), ``counters`` (``C_*``), ``steps`` (``K_*``:
+        accepted and rejected steps of parts A and B, switches) and, if ``dense``, the
+        profile samples (rows ``(z, v, W, Y_w)`` from h_B down to h_max).
         """
-        tw = K.workspaces()
-        empty_z = np.empty(0)
-        empty_y = np.empty((0, 3))
-        empty_q = np.empty((0, 3, 4))
+        tw, out, res, model, counters = workspaces()
+        scalars = np.full(N_SCALARS, math.nan)
+        steps = np.zeros(N_STEPS_INFO, dtype=np.int64)
+        prof = np.empty((64 if dense else 0, N_PROFILE_COLS))
+        m = 0
         v0, st = K.v_star(tan_theta, p)
         if st != ch.OK:
-            return (st, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan,
-                    0, 0, 0, empty_z, empty_y, empty_q)
-        rtol_in = rtol * INNER_RTOL_FACTOR
-        # β*(v*) rather than v*/2 (equal to rounding): the first shooting then traces the very
-        # same line and finds δ = 0 exactly
-        st, kind, xi_s, eta, ell, a_B, nfev0 = trace_line(tan_theta, beta_star(v0, tan_theta, p),
-                                                          v0, 0.0, p,
-                                                          rtol_in, ch.ETA_SWITCH, tw)
-        if st != ch.OK or kind != ch.REACHED_SURFACE:
-            return (ch.TRACE_FAILED, v0, math.nan, math.nan, math.nan, math.nan, math.nan,
-                    math.nan, 0, nfev0, 0, empty_z, empty_y, empty_q)
-        z_B = -math.log(xi_s)
-        y0 = np.array([v0, 0.0, 0.0])
-        atol = np.array([rtol * 1e-3 * v0, rtol * 1e-6, rtol * 1e-6])
+            return st, scalars, counters, steps, prof[:0]
+        scalars[S_VSTAR] = v0
+        # the Bagnold line (δ = 0) from the fixed point: z_B and the start of the march
+        st = _trace_counted(0.0, v0, tan_theta, p, rtol_in, tw, out, counters)
+        if st != ch.OK or out[tg.KIND] != ch.REACHED_SURFACE:
+            return ch.TRACE_FAILED, scalars, counters, steps, prof[:0]
+        z_B = -math.log(out[tg.XI])
+        scalars[S_ZB] = z_B
+        scalars[S_XIS] = out[tg.XI]
+        scalars[S_AB] = out[tg.AREA]
+        _settle_surface(out, res)
+        _remember(z_B, v0, 0.0, res, model)
+        y = np.array([v0, 0.0, 0.0, 0.0])
+        w_scale = v0 * math.exp(1.5 * z_B)
+        q_scale = w_scale * out[tg.AREA] * math.exp(2.0 * z_B)
+        atol = np.array([rtol * ATOL_V * v0, rtol * ATOL_WQ * w_scale,
+                         rtol * ATOL_WQ * q_scale, tg.ATOL_OFF])
         direction = np.array([-1.0])
         terminal = np.array([1], dtype=np.int64)
-        ws = outer.workspace(3, 1, 1)
-        guess = np.array([0.0, 0.0])
-        out = np.zeros(4)
-        counters = np.zeros(3)
-        args = (tan_theta, p, rtol_in, tw, guess, out, counters)
+        v_sw = np.array([SWITCH_FIRST * v0])
+        ws_a = part_a.workspace(4, 1, 1)
+        ws_b = part_b.workspace(4, 0, 0)
+        args = (tan_theta, p, rtol_in, tw, out, res, model, counters, v_sw)
+        tmp = np.empty(4)
+        # the probe of the first step must not move the predictor off the start point
+        model_0 = model.copy()
+        res_0 = res.copy()
+        h = _first_step(z_B, v0, tan_theta, p, rtol, rtol_in, tw, out, res, model, counters)
+        for i in range(N_MODEL):
+            model[i] = model_0[i]
+        for i in range(N_RES):
+            res[i] = res_0[i]
+        z = z_B
+        # part A, restarted at each v_sw until the end is within reach
+        while True:
+            if dense:
+                sa, z_end, nf, ns, zs, ys, Qs = part_a.integrate_dense(
+                    z, z_B + Z_SPAN, y, args, rtol, atol, h, math.inf, OUTER_MAX_STEPS,
+                    direction, terminal, 1, ws_a)
+                prof, m = _append(prof, m, zs, ys, Qs, True, tmp)
+                m -= 1  # the event point is the next part's first row
+            else:
+                sa, z_end, nf, ns = part_a.integrate(
+                    z, z_B + Z_SPAN, y, args, rtol, atol, h, math.inf, OUTER_MAX_STEPS,
+                    direction, terminal, 1, ws_a)
+            steps[K_STEPS_A] += ns
+            steps[K_REJ_A] += ws_a.info_i[3]
+            if sa != 1:
+                st = OUTER_FAILED if counters[C_STATUS] == 0 else counters[C_STATUS]
+                return st, scalars, counters, steps, prof[:m]
+            for i in range(4):
+                y[i] = ws_a.y[i]
+            z = z_end
+            h = ws_a.info_f[1]
+            st = shoot(y[0], z, tan_theta, p, rtol_in, tw, out, res, model, counters)
+            if st != ch.OK:
+                return st, scalars, counters, steps, prof[:m]
+            k = beta_star(y[0], tan_theta, p) - res[R_DELTA] - 0.5 * y[0]
+            if k < 0.0 and y[0] <= SWITCH_REACH * abs(k):
+                break
+            steps[K_SWITCHES] += 1
+            if steps[K_SWITCHES] > MAX_SWITCHES:
+                return OUTER_FAILED, scalars, counters, steps, prof[:m]
+            v_sw[0] = SWITCH_SHRINK * y[0]
+            if k < 0.0:
+                v_sw[0] = max(v_sw[0], 0.5 * SWITCH_REACH * abs(k))
+        scalars[S_VSW] = y[0]
+        # part B, in s = sqrt(v) from sqrt(v_sw) to 0
+        yb = np.array([z, y[1], y[2], y[3]])
+        atol_b = np.array([rtol * ATOL_Z, atol[1], atol[2], tg.ATOL_OFF])
+        s_sw = math.sqrt(y[0])
+        hb = h * abs(k) / (2.0 * s_sw)
         if dense:
-            so, z_end, nf, n_outer, zs, ys, Qs = outer.integrate_dense(
-                z_B, z_B + Z_SPAN, y0, args, rtol, atol, 0.0, math.inf, OUTER_MAX_STEPS,
-                direction, terminal, 1, ws)
+            sb, s_end, nf, ns, ss, ys, Qs = part_b.integrate_dense(
+                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, OUTER_MAX_STEPS,
+                direction[:0], terminal[:0], 1, ws_b)
+            prof, m = _append(prof, m, ss, ys, Qs, False, tmp)
         else:
-            so, z_end, nf, n_outer = outer.integrate(
-                z_B, z_B + Z_SPAN, y0, args, rtol, atol, 0.0, math.inf, OUTER_MAX_STEPS,
-                direction, terminal, 1, ws)
-            zs = empty_z
-            ys = empty_y
-            Qs = empty_q
-        nfev = nfev0 + int(counters[0])
-        if so != 1:
-            st = OUTER_FAILED if counters[2] == 0 else int(counters[2])
-            return (st, v0, z_B, xi_s, a_B, math.nan, math.nan, math.nan, n_outer, nfev,
-                    int(counters[1]), zs, ys, Qs)
-        return (ch.OK, v0, z_B, xi_s, a_B, z_end, ws.y[1], ws.y[2], n_outer, nfev,
-                int(counters[1]), zs, ys, Qs)
+            sb, s_end, nf, ns = part_b.integrate(
+                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, OUTER_MAX_STEPS,
+                direction[:0], terminal[:0], 1, ws_b)
+        steps[K_STEPS_B] += ns
+        steps[K_REJ_B] += ws_b.info_i[3]
+        if sb != 0:
+            st = OUTER_FAILED if counters[C_STATUS] == 0 else counters[C_STATUS]
+            return st, scalars, counters, steps, prof[:m]
+        scalars[S_ZMAX] = ws_b.y[0]
+        scalars[S_WMAX] = ws_b.y[1]
+        scalars[S_QMAX] = ws_b.y[2]
+        scalars[S_ETA_END] = res[R_ETA]
+        scalars[S_YW_END] = ws_b.y[3]
+        return ch.OK, scalars, counters, steps, prof[:m]
 
     @njit(cache=False, error_model="numpy")
     def shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_out):
-        """Shoot at each ``(v, z)``: δ and the tangency depth ``η_t = y_t/h`` (for profiles).
+        """Shoot at each ``(v, z)``: δ and the tangency depth ``η_t = y_t/h``.
 
         ``status_out[i]`` is ``ch.OK``, ``NO_TANGENCY`` (no iso-line from this depth is
         tangent to the wall) or ``SHOOT_FAILED``; δ and η_t are NaN unless ``ch.OK``.
+        Consecutive points share the predictor.
         """
-        tw = K.workspaces()
-        guess = np.array([0.0, 0.0])
-        out = np.zeros(4)
+        tw, out, res, model, counters = workspaces()
         for i in range(vs.shape[0]):
-            st, d = shoot(max(vs[i], 0.0), zs[i], tan_theta, p, rtol, tw, guess, out)
+            st = shoot(max(vs[i], 0.0), zs[i], tan_theta, p, rtol, tw, out, res, model,
+                       counters)
             status_out[i] = st
-            delta_out[i] = d if st == ch.OK else math.nan
-            eta_out[i] = (out[1] if d > 0.0 else 0.0) if st == ch.OK else math.nan
+            delta_out[i] = res[R_DELTA] if st == ch.OK else math.nan
+            eta_out[i] = res[R_ETA] if st == ch.OK else math.nan
 
-    return Matching(xi_t, shoot, shoot_many, outer_rhs, outer, solve_rough)
+    return Matching(xi_t, shoot, shoot_many, rhs_a, rhs_b, part_a, part_b, solve_rough,
+                    workspaces)
 
 
-BUILTIN = make_matching(ch.BUILTIN)
+BUILTIN = make_matching(ch.BUILTIN, tg.BUILTIN)
 _solve_rough = BUILTIN.solve_rough
 
 
 @njit(cache=True, error_model="numpy")
-def builtin_solve_rough(tan_theta, p, rtol, dense):
-    return _solve_rough(tan_theta, p, rtol, dense)
+def builtin_solve_rough(tan_theta, p, rtol, rtol_in, dense):
+    return _solve_rough(tan_theta, p, rtol, rtol_in, dense)
 
 
 _shoot_many = BUILTIN.shoot_many
@@ -328,13 +631,15 @@ def builtin_shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_ou
 
 
 _xi_t = BUILTIN.xi_t
-_workspaces = ch.BUILTIN.workspaces
+_tangency_workspaces = tg.BUILTIN.workspaces
 
 
 @njit(cache=True, error_model="numpy")
 def builtin_xi_t(delta, v, tan_theta, p, rtol):
-    """Tangency point of the line with β = β*(v) - δ: ``(status, ξ_t, η_t, area, nfev)``."""
-    tw = _workspaces()
-    out = np.zeros(4)
-    st = _xi_t(delta, v, tan_theta, p, rtol, tw, out)
-    return st, out[0], out[1], out[2], out[3]
+    """Tangency point of the line with β = β*(v) - δ: ``(status, ξ_t, η_t, area, nfev)``,
+    ``area = ∫ ξ dη`` along the line (without the rectangle ξ_t η_t)."""
+    out = np.zeros(tg.N_OUT)
+    st = _xi_t(delta, v, tan_theta, p, rtol, _tangency_workspaces(), out)
+    if st != ch.OK:
+        return st, math.nan, math.nan, math.nan, out[tg.NFEV]
+    return st, out[tg.XI], out[tg.ETA], out[tg.AREA] - out[tg.XI] * out[tg.ETA], out[tg.NFEV]

@@ -32,32 +32,35 @@ ST_OK = 0
 ST_NO_STEADY_FLOW = 1
 ST_FAILED = 2
 ST_INVALID = 3
-#: kernel code of the no-slip invariant "arc length >= chord" (api.solve_channel)
+#: kernel code of the invariants (api.solve_channel): no-slip "arc length >= chord", rough
+#: "the wall depth at h_max from the march equals the last shooting's"
 INVARIANT_VIOLATED = -30
+#: as api.WALL_DEPTH_CHECK
+WALL_DEPTH_CHECK = 1e-5
 
 #: Float columns written by the kernel, in this order.
 FLOAT_COLUMNS = ("tan_theta", "H_star", "psi_star", "B_max_at_H_star", "h_bagnold",
                  "h_bagnold_over_a", "L_theta", "surface_slope", "v_max", "q", "q_paper",
                  "h_max", "h_max_over_a", "w_wall_surface", "Lambda_mu_s")
 #: Integer columns written by the kernel, in this order.
-INT_COLUMNS = ("status", "kernel_status", "nfev", "n_outer_steps", "n_shootings")
+INT_COLUMNS = ("status", "kernel_status", "nfev", "n_outer_steps", "n_shootings", "n_traces")
 NF = len(FLOAT_COLUMNS)
 NI = len(INT_COLUMNS)
 (F_TAN, F_H, F_PSI, F_BM, F_HB, F_HBA, F_L, F_SLOPE, F_VMAX, F_Q, F_QP, F_HMAX, F_HMAXA,
  F_WW, F_LAM) = range(NF)
-I_STATUS, I_KSTATUS, I_NFEV, I_NOUTER, I_NSHOOT = range(NI)
+I_STATUS, I_KSTATUS, I_NFEV, I_NOUTER, I_NSHOOT, I_NTRACE = range(NI)
 
 _arr = types.float64[::1]
 #: builtin_solve_noslip(tan θ, p, rtol) -> (status, H*, B_max, ξ_s, ℓ, area, nfev)
 SOLVE_NOSLIP = NativeFunction(
     ch.builtin_solve_noslip, (types.float64, _arr, types.float64),
     types.Tuple((types.int64,) + (types.float64,) * 5 + (types.int64,)))
-#: builtin_solve_rough(tan θ, p, rtol, dense) -> (status, v*, z_B, ξ_s, a_B, z_max, W_max,
-#: Q_max, n_outer, nfev, n_shoot, zs, ys, Qs)
+#: builtin_solve_rough(tan θ, p, rtol, rtol_in, dense) -> (status, scalars, counters, steps,
+#: profile)
+_iarr = types.int64[::1]
 SOLVE_ROUGH = NativeFunction(
-    mz.builtin_solve_rough, (types.float64, _arr, types.float64, types.boolean),
-    types.Tuple((types.int64,) + (types.float64,) * 7 + (types.int64,) * 3
-                + (types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1])))
+    mz.builtin_solve_rough, (types.float64, _arr, types.float64, types.float64, types.boolean),
+    types.Tuple((types.int64, _arr, _iarr, _iarr, types.float64[:, ::1])))
 _call_noslip = SOLVE_NOSLIP.call
 _call_rough = SOLVE_ROUGH.call
 
@@ -73,13 +76,12 @@ def lambda_eq14(R):
 
 @njit(cache=True, error_model="numpy")
 def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d, g,
-                rtol, rtol_near, near, fo, io):
+                rtol, fo, io):
     """One point: writes the row ``fo`` (NF floats) and ``io`` (NI ints).
 
-    ``rtol`` is the tolerance of the point's wall type (the rough-wall outer tolerance, or
-    the no-slip one), as ``solve_channel(rtol=...)``; a rough point with
-    ``mu_2 - tan θ < near`` uses ``rtol_near`` instead (``solve_channel``'s default rtol
-    near μ2: ``api.NEAR_MU2``, ``api.DEFAULT_RTOL_ROUGH_NEAR_MU2``).
+    ``rtol`` is the tolerance of the point's wall type (the rough-wall march's tolerance,
+    whose traces run at ``matching.INNER_RTOL_FACTOR`` times it, or the no-slip one), as
+    ``solve_channel(rtol=...)``.
     """
     nan = math.nan
     for k in range(NF):
@@ -100,8 +102,6 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     p[1] = mu_s
     p[2] = mu_2
     p[3] = I0
-    if rough and mu_2 - tan_theta < near:
-        rtol = rtol_near
     rtol_ns = rtol * 1e-2 if rough else rtol
     st, H, Bm, xi_s, ell, area, nfev = _call_noslip(addr_noslip, (tan_theta, p, rtol_ns))
     io[I_NFEV] = nfev
@@ -137,21 +137,26 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
         fo[F_Q] = q
         io[I_STATUS] = ST_OK
         return
-    out = _call_rough(addr_rough, (tan_theta, p, rtol, False))
-    st = out[0]
-    v0 = out[1]
-    z_B = out[2]
-    a_B = out[4]
-    z_max = out[5]
-    W_max = out[6]
-    Q_max = out[7]
-    io[I_NOUTER] = out[8]
-    io[I_NFEV] = out[9]
-    io[I_NSHOOT] = out[10]
+    st, sc, cn, steps, prof = _call_rough(
+        addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False))
+    io[I_NOUTER] = steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]
+    io[I_NFEV] = cn[mz.C_NFEV]
+    io[I_NSHOOT] = cn[mz.C_SHOOT]
+    io[I_NTRACE] = cn[mz.C_TRACE]
+    if st == ch.OK:
+        y_end = math.exp(sc[mz.S_ZMAX]) * sc[mz.S_ETA_END]
+        if not abs(sc[mz.S_YW_END] - y_end) <= WALL_DEPTH_CHECK * max(y_end, 1e-300):
+            st = INVARIANT_VIOLATED
     if st != ch.OK:
         io[I_STATUS] = ST_FAILED
         io[I_KSTATUS] = st
         return
+    v0 = sc[mz.S_VSTAR]
+    z_B = sc[mz.S_ZB]
+    a_B = sc[mz.S_AB]
+    z_max = sc[mz.S_ZMAX]
+    W_max = sc[mz.S_WMAX]
+    Q_max = sc[mz.S_QMAX]
     h_b, h_max, w_wall, v_max, q = rough_scalars(theta_deg, v0, z_B, a_B, z_max, W_max,
                                                  Q_max, I0, a, d, g)
     fo[F_VMAX] = v_max
@@ -166,7 +171,7 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d, g,
-                 rtol_rough, rtol_noslip, rtol_near, near, fout, iout, nt):
+                 rtol_rough, rtol_noslip, fout, iout, nt):
     """Solve every point ``k`` of the 1-D input arrays into rows ``fout[k]``, ``iout[k]``.
 
     ``wall[k]`` is 0 (rough) or 1 (no-slip).  ``nt`` worker lanes (the thread count:
@@ -182,5 +187,4 @@ def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d,
                 break
             rough = wall[k] == 0
             solve_point(addr_noslip, addr_rough, theta_deg[k], mu_s[k], mu_2[k], I0[k], rough,
-                        a, d, g, rtol_rough if rough else rtol_noslip, rtol_near, near,
-                        fout[k], iout[k])
+                        a, d, g, rtol_rough if rough else rtol_noslip, fout[k], iout[k])
