@@ -387,7 +387,8 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
 
     p = law.params
     solve = _rough_kernel(law, K, builtin)
-    st, sc, cn, steps, prof = solve(tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, profiles)
+    st, sc, cn, steps, prof = solve(tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, profiles,
+                                    mz.DEFAULT_CFG)
     work = dict(nfev=int(cn[mz.C_NFEV]),
                 n_outer_steps=int(steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]),
                 n_shootings=int(cn[mz.C_SHOOT]), n_traces=int(cn[mz.C_TRACE]))

@@ -21,8 +21,9 @@ bracketing Illinois iteration is the fallback (counted).
 
 Outer march (Eq. 30 written for v).  From the Bagnold fixed point ``(z_B, v*)``:
 
-* part A, in z: ``dv/dz = β - v/2`` with ``β = β*(v) - δ(v, z)``, until a terminal event
-  ``v = v_sw`` where the end of the flow is close at the current slope;
+* part A, in z: ``dψ/dz = (β - v/2)/v`` (Eq. 30, ``ψ = ln v``) with
+  ``β = β*(v) - δ(v, z)``, until a terminal event ``v = v_sw`` where the end of the flow is
+  close at the current slope;
 * part B, in ``s = sqrt(v)`` from ``sqrt(v_sw)`` down to 0 exactly:
   ``dz/ds = 2s/(β - v/2)``.  ``h_max`` (``ψ -> -∞``) is the end of the interval, a regular
   point: no trial stage goes past it.  (In v itself the march would have a ``v³ ln v``
@@ -74,9 +75,9 @@ SWITCH_SHRINK = 0.25
 MAX_SWITCHES = 200
 #: atol of z (part B) relative to rtol: the relative error of h_max.
 ATOL_Z = 0.1
-#: atol of v (part A) relative to rtol v*, and of W and Q relative to rtol times their
-#: natural scales v* e^{3 z_B/2} and v* A_B e^{7 z_B/2}.
-ATOL_V = 1e-6
+#: atol of ψ = ln v (part A) relative to rtol (relative accuracy of v), and of W and Q
+#: relative to rtol times their natural scales v* e^{3 z_B/2} and v* A_B e^{7 z_B/2}.
+ATOL_PSI = 1.0
 ATOL_WQ = 1e-2
 #: First step of part A at the fixed point, where dv/dz = 0: v* - v ~ x²/ln(1/x)
 #: (x = z - z_B), see :func:`make_matching`.
@@ -84,6 +85,21 @@ FIRST_STEP_PROBE = 1e-3
 FIRST_STEP_FACTOR = 1.0
 #: Dense samples per accepted step in the profiles (plus the step's end).
 PROFILE_SUB = 4
+
+# Slots of the settings array ``cfg`` of solve_rough (DEFAULT_CFG holds the constants above;
+# tests and benchmarks may change them, e.g. to force a failure).
+G_ACCEPT = 0
+G_CURVATURE = 1
+G_REACH = 2
+G_FIRST = 3
+G_SHRINK = 4
+G_ATOL_Z = 5
+G_ATOL_PSI = 6
+G_ATOL_WQ = 7
+G_FIRST_STEP = 8
+G_NEWTON_MAX = 9
+G_OUTER_MAX_STEPS = 10
+N_CFG = 11
 
 SHOOT_FAILED = -20
 NO_TANGENCY = -21
@@ -144,6 +160,10 @@ K_REJ_A = 2
 K_REJ_B = 3
 K_SWITCHES = 4
 N_STEPS_INFO = 5
+
+DEFAULT_CFG = np.array([ACCEPT, CURVATURE_SAFETY, SWITCH_REACH, SWITCH_FIRST, SWITCH_SHRINK,
+                        ATOL_Z, ATOL_PSI, ATOL_WQ, FIRST_STEP_FACTOR, NEWTON_MAX,
+                        OUTER_MAX_STEPS], dtype=np.float64)
 
 Matching = namedtuple("Matching", "xi_t shoot shoot_many rhs_a rhs_b part_a part_b "
                                   "solve_rough workspaces")
@@ -240,7 +260,7 @@ def make_matching(K, T=None):
         return st
 
     @njit(cache=False, error_model="numpy")
-    def shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters):
+    def shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg):
         """Solve ``r(δ) = ln ξ_t(δ, v) + z = 0`` (module docstring); ``res`` gets the root.
 
         Returns a status: ``ch.OK``, ``NO_TANGENCY`` (no line from this depth is tangent
@@ -257,10 +277,10 @@ def make_matching(K, T=None):
         d = _predict(z, v, model) if model[M_N] > 0.0 else 0.0
         if not d > lo:
             d = lo + 0.5 * (model[M_D] - lo) if model[M_D] > lo else lo
-        c2 = CURVATURE_SAFETY * model[M_C2] if model[M_C2] > 0.0 else math.inf
+        c2 = cfg[G_CURVATURE] * model[M_C2] if model[M_C2] > 0.0 else math.inf
         d_prev = math.nan
         gd_prev = math.nan
-        for it in range(NEWTON_MAX):
+        for it in range(int(cfg[G_NEWTON_MAX])):
             st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters)
             if st != ch.OK:
                 break
@@ -290,7 +310,7 @@ def make_matching(K, T=None):
             step = -r / gd
             if d_prev == d_prev and d != d_prev:
                 c2 = abs((gd - gd_prev) / (d - d_prev)) / (gd * gd)
-            if 0.5 * c2 * r * r <= ACCEPT * rtol:
+            if 0.5 * c2 * r * r <= cfg[G_ACCEPT] * rtol:
                 _settle(d, step, out, res)
                 if c2 < math.inf and it > 0:
                     model[M_C2] = c2
@@ -305,11 +325,11 @@ def make_matching(K, T=None):
                 d_new = 0.5 * (lo + hi) if hi < math.inf else lo + 2.0 * (d - lo) + 1e-300
             d = d_new
         counters[C_FALLBACK] += 1
-        return _shoot_bracket(v, z, tan_theta, p, rtol, tw, out, res, model, counters, d_min,
-                              lo, r_lo, hi, r_hi)
+        return _shoot_bracket(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg,
+                              d_min, lo, r_lo, hi, r_hi)
 
     @njit(cache=False, error_model="numpy")
-    def _shoot_bracket(v, z, tan_theta, p, rtol, tw, out, res, model, counters, d_min,
+    def _shoot_bracket(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg, d_min,
                        lo, r_lo, hi, r_hi):
         # Illinois regula falsi on r(δ) (decreasing), from what Newton left
         if not r_lo == r_lo:
@@ -363,7 +383,7 @@ def make_matching(K, T=None):
             r = _residual(z, out)
             gd = out[tg.G_DELTA]
             step = -r / gd if gd < 0.0 and math.isfinite(gd) else 0.0
-            if abs(r) <= ACCEPT * rtol or hi - lo <= 4e-16 * hi:
+            if abs(r) <= cfg[G_ACCEPT] * rtol or hi - lo <= 4e-16 * hi:
                 _settle(d, step, out, res)
                 _remember(z, v, res[R_DELTA], res, model)
                 return ch.OK
@@ -392,11 +412,11 @@ def make_matching(K, T=None):
         return math.exp(z) * (res[R_ETA] + res[R_ETA_D] * dd + res[R_ETA_V] * k)
 
     @njit(cache=False, error_model="numpy")
-    def rhs_a(z, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, v_sw):
-        # part A: state (v, W, Q, Y_w) in z
-        v = y[0]
-        st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters) if v > 0.0 else (
-            SHOOT_FAILED)
+    def rhs_a(z, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, psi_sw):
+        # part A: state (ψ = ln v, W, Q, Y_w) in z (Eq. 30: dψ/d ln h = B - 1/2 = β/v - 1/2).
+        # In ψ rather than v the decay of v over several decades near μ2 is nearly linear.
+        v = math.exp(y[0])
+        st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg)
         if st != ch.OK:
             counters[C_STATUS] = st
             for i in range(4):
@@ -404,24 +424,24 @@ def make_matching(K, T=None):
             return
         k = beta_star(v, tan_theta, p) - res[R_DELTA] - 0.5 * v
         e = math.exp(1.5 * z)
-        dydt[0] = k
+        dydt[0] = k / v
         dydt[1] = e * v
         dydt[2] = e * math.exp(2.0 * z) * res[R_AREA] * v
         dydt[3] = _wall_rate(z, k, res)
 
     @njit(cache=False, error_model="numpy")
-    def ev_switch(z, y, tan_theta, p, rtol, tw, out, res, model, counters, v_sw):
-        return y[0] - v_sw[0]
+    def ev_switch(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, psi_sw):
+        return y[0] - psi_sw[0]
 
     part_a = make_solver(rhs_a, events=(ev_switch,), inplace=True)
 
     @njit(cache=False, error_model="numpy")
-    def rhs_b(s, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, v_sw):
+    def rhs_b(s, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, psi_sw):
         # part B: state (z, W, Q, Y_w) in s = sqrt(v), down to s = 0.  The right-hand side
         # of the march has a v³ ln v term (from Jn at small I, rheology.jop_Gn): smooth in s
         v = s * s
         z = y[0]
-        st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters)
+        st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg)
         k = beta_star(v, tan_theta, p) - res[R_DELTA] - 0.5 * v if st == ch.OK else math.nan
         if not k < 0.0:
             counters[C_STATUS] = st if st != ch.OK else OUTER_FAILED
@@ -459,7 +479,7 @@ def make_matching(K, T=None):
     def _row(prof, m, t, y, in_z):
         if in_z:
             prof[m, P_Z] = t
-            prof[m, P_V] = y[0]
+            prof[m, P_V] = math.exp(y[0])
         else:
             prof[m, P_Z] = y[0]
             prof[m, P_V] = t * t
@@ -467,25 +487,25 @@ def make_matching(K, T=None):
         prof[m, P_YW] = y[3]
 
     @njit(cache=False, error_model="numpy")
-    def _first_step(z_B, v0, tan_theta, p, rtol, rtol_in, tw, out, res, model, counters):
+    def _first_step(z_B, v0, tan_theta, p, rtol, rtol_in, tw, out, res, model, counters, cfg):
         # The solution leaves the fixed point as v* - v ~ c x²/ln(1/x): probe the slope at
         # x = FIRST_STEP_PROBE and take the step whose quadratic part is rtol v*.
         x = FIRST_STEP_PROBE
-        st = shoot(v0, z_B + x, tan_theta, p, rtol_in, tw, out, res, model, counters)
+        st = shoot(v0, z_B + x, tan_theta, p, rtol_in, tw, out, res, model, counters, cfg)
         if st != ch.OK:
             return x
         k = abs(beta_star(v0, tan_theta, p) - res[R_DELTA] - 0.5 * v0)
         if not k > 0.0:
             return x
         # v' ≈ -2c x/ln(1/x): c = k ln(1/x)/(2x); c h²/ln(1/h) = rtol v* (with ln(1/h) ≈ ln(1/x))
-        return FIRST_STEP_FACTOR * math.sqrt(2.0 * rtol * v0 * x / k)
+        return cfg[G_FIRST_STEP] * math.sqrt(2.0 * rtol * v0 * x / k)
 
     @njit(cache=False, error_model="numpy")
-    def solve_rough(tan_theta, p, rtol, rtol_in, dense):
+    def solve_rough(tan_theta, p, rtol, rtol_in, dense, cfg):
         """The rough-wall solution in scaled variables.
 
         ``rtol`` is the tolerance of the march, ``rtol_in`` that of the line traces (the
-        API uses ``INNER_RTOL_FACTOR rtol``).
+        API uses ``INNER_RTOL_FACTOR rtol``); ``cfg`` the settings (``DEFAULT_CFG``).
 
         Returns ``(status, scalars, counters, steps, profile)``: ``scalars`` (``S_*``
         slots: v*, z_B = ln(h_B/a), the Bagnold line's ξ_s and area, z_max = ln(h_max/a),
@@ -512,74 +532,77 @@ def make_matching(K, T=None):
         scalars[S_AB] = out[tg.AREA]
         _settle_surface(out, res)
         _remember(z_B, v0, 0.0, res, model)
-        y = np.array([v0, 0.0, 0.0, 0.0])
+        y = np.array([math.log(v0), 0.0, 0.0, 0.0])
         w_scale = v0 * math.exp(1.5 * z_B)
         q_scale = w_scale * out[tg.AREA] * math.exp(2.0 * z_B)
-        atol = np.array([rtol * ATOL_V * v0, rtol * ATOL_WQ * w_scale,
-                         rtol * ATOL_WQ * q_scale, tg.ATOL_OFF])
+        atol = np.array([rtol * cfg[G_ATOL_PSI], rtol * cfg[G_ATOL_WQ] * w_scale,
+                         rtol * cfg[G_ATOL_WQ] * q_scale, tg.ATOL_OFF])
         direction = np.array([-1.0])
         terminal = np.array([1], dtype=np.int64)
-        v_sw = np.array([SWITCH_FIRST * v0])
+        psi_sw = np.array([math.log(cfg[G_FIRST] * v0)])
+        max_steps = int(cfg[G_OUTER_MAX_STEPS])
         ws_a = part_a.workspace(4, 1, 1)
         ws_b = part_b.workspace(4, 0, 0)
-        args = (tan_theta, p, rtol_in, tw, out, res, model, counters, v_sw)
+        args = (tan_theta, p, rtol_in, tw, out, res, model, counters, cfg, psi_sw)
         tmp = np.empty(4)
         # the probe of the first step must not move the predictor off the start point
         model_0 = model.copy()
         res_0 = res.copy()
-        h = _first_step(z_B, v0, tan_theta, p, rtol, rtol_in, tw, out, res, model, counters)
+        h = _first_step(z_B, v0, tan_theta, p, rtol, rtol_in, tw, out, res, model, counters,
+                        cfg)
         for i in range(N_MODEL):
             model[i] = model_0[i]
         for i in range(N_RES):
             res[i] = res_0[i]
         z = z_B
-        # part A, restarted at each v_sw until the end is within reach
+        # part A, restarted at each v_sw until the end is within reach.  Each restart (and
+        # part B) starts from the last full step before the event, an exact step of the
+        # method: the dense output at the event itself is one order less accurate.
         while True:
+            sa, z_end, nf, ns, zs, ys, Qs = part_a.integrate_dense(
+                z, z_B + Z_SPAN, y, args, rtol, atol, h, math.inf, max_steps,
+                direction, terminal, 1, ws_a)
+            j = zs.shape[0] - 2 if sa == 1 and zs.shape[0] > 2 else zs.shape[0] - 1
             if dense:
-                sa, z_end, nf, ns, zs, ys, Qs = part_a.integrate_dense(
-                    z, z_B + Z_SPAN, y, args, rtol, atol, h, math.inf, OUTER_MAX_STEPS,
-                    direction, terminal, 1, ws_a)
-                prof, m = _append(prof, m, zs, ys, Qs, True, tmp)
-                m -= 1  # the event point is the next part's first row
-            else:
-                sa, z_end, nf, ns = part_a.integrate(
-                    z, z_B + Z_SPAN, y, args, rtol, atol, h, math.inf, OUTER_MAX_STEPS,
-                    direction, terminal, 1, ws_a)
+                prof, m = _append(prof, m, zs[:j + 1], ys[:j + 1], Qs[:j], True, tmp)
+                m -= 1  # the restart point is the next part's first row
             steps[K_STEPS_A] += ns
             steps[K_REJ_A] += ws_a.info_i[3]
             if sa != 1:
                 st = OUTER_FAILED if counters[C_STATUS] == 0 else counters[C_STATUS]
                 return st, scalars, counters, steps, prof[:m]
             for i in range(4):
-                y[i] = ws_a.y[i]
-            z = z_end
+                y[i] = ys[j, i]
+            z = zs[j]
             h = ws_a.info_f[1]
-            st = shoot(y[0], z, tan_theta, p, rtol_in, tw, out, res, model, counters)
+            v = math.exp(y[0])
+            st = shoot(v, z, tan_theta, p, rtol_in, tw, out, res, model, counters, cfg)
             if st != ch.OK:
                 return st, scalars, counters, steps, prof[:m]
-            k = beta_star(y[0], tan_theta, p) - res[R_DELTA] - 0.5 * y[0]
-            if k < 0.0 and y[0] <= SWITCH_REACH * abs(k):
+            k = beta_star(v, tan_theta, p) - res[R_DELTA] - 0.5 * v
+            if k < 0.0 and v <= cfg[G_REACH] * abs(k):
                 break
             steps[K_SWITCHES] += 1
             if steps[K_SWITCHES] > MAX_SWITCHES:
                 return OUTER_FAILED, scalars, counters, steps, prof[:m]
-            v_sw[0] = SWITCH_SHRINK * y[0]
+            v_next = cfg[G_SHRINK] * v
             if k < 0.0:
-                v_sw[0] = max(v_sw[0], 0.5 * SWITCH_REACH * abs(k))
-        scalars[S_VSW] = y[0]
+                v_next = max(v_next, 0.5 * cfg[G_REACH] * abs(k))
+            psi_sw[0] = math.log(v_next)
+        scalars[S_VSW] = v
         # part B, in s = sqrt(v) from sqrt(v_sw) to 0
         yb = np.array([z, y[1], y[2], y[3]])
-        atol_b = np.array([rtol * ATOL_Z, atol[1], atol[2], tg.ATOL_OFF])
-        s_sw = math.sqrt(y[0])
+        atol_b = np.array([rtol * cfg[G_ATOL_Z], atol[1], atol[2], tg.ATOL_OFF])
+        s_sw = math.sqrt(v)
         hb = h * abs(k) / (2.0 * s_sw)
         if dense:
             sb, s_end, nf, ns, ss, ys, Qs = part_b.integrate_dense(
-                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, OUTER_MAX_STEPS,
+                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, max_steps,
                 direction[:0], terminal[:0], 1, ws_b)
             prof, m = _append(prof, m, ss, ys, Qs, False, tmp)
         else:
             sb, s_end, nf, ns = part_b.integrate(
-                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, OUTER_MAX_STEPS,
+                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, max_steps,
                 direction[:0], terminal[:0], 1, ws_b)
         steps[K_STEPS_B] += ns
         steps[K_REJ_B] += ws_b.info_i[3]
@@ -602,9 +625,10 @@ def make_matching(K, T=None):
         Consecutive points share the predictor.
         """
         tw, out, res, model, counters = workspaces()
+        cfg = DEFAULT_CFG.copy()
         for i in range(vs.shape[0]):
             st = shoot(max(vs[i], 0.0), zs[i], tan_theta, p, rtol, tw, out, res, model,
-                       counters)
+                       counters, cfg)
             status_out[i] = st
             delta_out[i] = res[R_DELTA] if st == ch.OK else math.nan
             eta_out[i] = res[R_ETA] if st == ch.OK else math.nan
@@ -618,8 +642,8 @@ _solve_rough = BUILTIN.solve_rough
 
 
 @njit(cache=True, error_model="numpy")
-def builtin_solve_rough(tan_theta, p, rtol, rtol_in, dense):
-    return _solve_rough(tan_theta, p, rtol, rtol_in, dense)
+def builtin_solve_rough(tan_theta, p, rtol, rtol_in, dense, cfg):
+    return _solve_rough(tan_theta, p, rtol, rtol_in, dense, cfg)
 
 
 _shoot_many = BUILTIN.shoot_many

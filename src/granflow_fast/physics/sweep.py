@@ -55,11 +55,12 @@ _arr = types.float64[::1]
 SOLVE_NOSLIP = NativeFunction(
     ch.builtin_solve_noslip, (types.float64, _arr, types.float64),
     types.Tuple((types.int64,) + (types.float64,) * 5 + (types.int64,)))
-#: builtin_solve_rough(tan θ, p, rtol, rtol_in, dense) -> (status, scalars, counters, steps,
-#: profile)
+#: builtin_solve_rough(tan θ, p, rtol, rtol_in, dense, cfg) -> (status, scalars, counters,
+#: steps, profile)
 _iarr = types.int64[::1]
 SOLVE_ROUGH = NativeFunction(
-    mz.builtin_solve_rough, (types.float64, _arr, types.float64, types.float64, types.boolean),
+    mz.builtin_solve_rough,
+    (types.float64, _arr, types.float64, types.float64, types.boolean, _arr),
     types.Tuple((types.int64, _arr, _iarr, _iarr, types.float64[:, ::1])))
 _call_noslip = SOLVE_NOSLIP.call
 _call_rough = SOLVE_ROUGH.call
@@ -138,7 +139,8 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
         io[I_STATUS] = ST_OK
         return
     st, sc, cn, steps, prof = _call_rough(
-        addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False))
+        addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False,
+                     mz.DEFAULT_CFG.copy()))
     io[I_NOUTER] = steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]
     io[I_NFEV] = cn[mz.C_NFEV]
     io[I_NSHOOT] = cn[mz.C_SHOOT]
