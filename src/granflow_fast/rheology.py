@@ -37,19 +37,28 @@ KIND_LINEAR = 1.0
 #: Below this value of u = sqrt(Y) the Jop integral is not taken from its closed form,
 #: which loses ~5 eps / u**4 to cancellation (1e-13 relative at u = 0.6, 3e-15 at u = 1).
 JOP_SERIES_U = 1.0
-#: There ``Gn/u²`` and ``u² Gn'/u³`` are Chebyshev expansions in ``x = 2u - 1``.  Both are
-#: analytic for ``|u| < 1`` (power series ``Σ (-1)^n (n+1) u^n / (n+5)`` and
+#: There ``Gn/u²`` and ``u² Gn'/u³`` are Chebyshev expansions on two pieces, ``[0, 1/2]``
+#: and ``[1/2, 1]``, each in its own ``x in [-1, 1]``.  Both functions are analytic for
+#: ``|u| < 1`` (power series ``Σ (-1)^n (n+1) u^n / (n+5)`` and
 #: ``Σ (-1)^n (n+1)(n+2) u^n / (n+5)``) and at ``u = 1``; the nearest singularity,
-#: ``u = -1``, is at ``x = -3``, so the coefficients fall like ``5.83^-k``:
-#: ``JOP_CHEB_DEG + 1`` terms by Clenshaw's recurrence.
-JOP_CHEB_DEG = 24
+#: ``u = -1``, is 5 and 7 half-lengths from the pieces, so the coefficients fall like
+#: ``9.9^-k`` and ``13.9^-k``: ``JOP_CHEB_DEG + 1`` terms per piece, both sums in one
+#: Clenshaw recurrence.
+JOP_CHEB_DEG = 17
 
 
-def _jop_cheb_samples(x, derivative):
-    """``Gn/u²`` or ``u² Gn'/u³`` at ``u = (x + 1)/2`` from a 40-node Gauss rule for G
-    (numpy; only builds the coefficients, accurate to rounding: the integrand's pole at
-    ``t = -1`` is far from ``[0, u]``)."""
-    u = (np.asarray(x, dtype=float) + 1.0) / 2.0
+def _jop_cheb_samples(u, derivative):
+    """``Gn/u²`` or ``u² Gn'/u³`` at ``u`` (numpy; only builds the coefficients): the power
+    series for ``u <= 1/2`` (0.5^90 < 1e-27), otherwise a 40-node Gauss rule for G, accurate
+    to rounding since the integrand's pole at ``t = -1`` is far from ``[0, u]``."""
+    u = np.asarray(u, dtype=float)
+    if np.all(u <= 0.5):
+        n = np.arange(90, dtype=float)
+        c = (-1.0) ** n * (n + 1.0) / (n + 5.0) * ((n + 2.0) if derivative else 1.0)
+        out = np.zeros_like(u)
+        for cn in c[::-1]:
+            out = out * u + cn
+        return out
     t, wt = np.polynomial.legendre.leggauss(40)
     tau = 0.5 * (t[None, :] + 1.0) * u[:, None]
     G = 0.5 * u * np.sum(wt * tau**4 / (1.0 + tau) ** 2, axis=1)
@@ -60,29 +69,32 @@ def _jop_cheb_samples(x, derivative):
     return (u**3 / (1.0 + u) ** 2 - 3.0 * u * Gn) / u**3
 
 
-JOP_CHEB_G = np.polynomial.chebyshev.chebinterpolate(
-    lambda x: _jop_cheb_samples(x, False), JOP_CHEB_DEG)
-JOP_CHEB_DG = np.polynomial.chebyshev.chebinterpolate(
-    lambda x: _jop_cheb_samples(x, True), JOP_CHEB_DEG)
+def _jop_cheb(derivative):
+    return np.array([np.polynomial.chebyshev.chebinterpolate(
+        lambda x, k=k: _jop_cheb_samples((x + 2 * k + 1) / 4.0, derivative), JOP_CHEB_DEG)
+        for k in range(2)])
+
+
+JOP_CHEB_G = _jop_cheb(False)
+JOP_CHEB_DG = _jop_cheb(True)
 
 
 @njit(cache=True, error_model="numpy")
-def _clenshaw(c, x):
-    """``Σ c_k T_k(x)`` by Clenshaw's recurrence."""
+def _jop_cheb_eval(u):
+    """``(Gn/u², u² Gn'/u³)`` for ``0 <= u < 1`` (two Clenshaw sums in one loop)."""
+    k = 0 if u < 0.5 else 1
+    x = 4.0 * u - (2 * k + 1)
+    cg = JOP_CHEB_G[k]
+    cd = JOP_CHEB_DG[k]
     b1 = 0.0
     b2 = 0.0
-    for k in range(c.shape[0] - 1, 0, -1):
-        b1, b2 = 2.0 * x * b1 - b2 + c[k], b1
-    return x * b1 - b2 + c[0]
-
-
-# ---------------------------------------------------------------------------
-# Built-in laws: p = [kind, ...]
-#   Jop (Eq. 31):   p = [0, mu_s, mu_2, I0]      mu(I) = mu_s + (mu_2 - mu_s) / (I0 / I + 1)
-#   linear:         p = [1, mu_s, b,    I_ref]   mu(I) = mu_s + b I
-# The reduced depth uses I = I_ref / sqrt(Y) with I_ref = I0 for the Jop law, so
-# that mu(Y) = mu_s + (mu_2 - mu_s) / (sqrt(Y) + 1) exactly as Eq. 31 prints it.
-# ---------------------------------------------------------------------------
+    d1 = 0.0
+    d2 = 0.0
+    x2 = 2.0 * x
+    for j in range(JOP_CHEB_DEG, 0, -1):
+        b1, b2 = x2 * b1 - b2 + cg[j], b1
+        d1, d2 = x2 * d1 - d2 + cd[j], d1
+    return x * b1 - b2 + cg[0], x * d1 - d2 + cd[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -98,7 +110,7 @@ def jop_Gn(u):
             return 1.0 / 3.0
         r = 1.0 / u
         return 1.0 / 3.0 - r + 3.0 * r * r + r * r / (1.0 + u) - 4.0 * r * r * r * math.log1p(u)
-    return u * u * _clenshaw(JOP_CHEB_G, 2.0 * u - 1.0)
+    return u * u * _jop_cheb_eval(u)[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -116,7 +128,7 @@ def jop_u2_dGn(u):
         r2 = r * r
         return (1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r2 * r) / ((1.0 + r) * (1.0 + r))
                 + 12.0 * r2 * math.log1p(u) - 4.0 * r2 / (1.0 + r))
-    return u * u * u * _clenshaw(JOP_CHEB_DG, 2.0 * u - 1.0)
+    return u * u * u * _jop_cheb_eval(u)[1]
 
 
 @njit(cache=True, error_model="numpy")
@@ -132,9 +144,9 @@ def jop_Gn_u2_dGn(u):
         dG = (1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r2 * r) / ((1.0 + r) * (1.0 + r))
               + 12.0 * r2 * L - 4.0 * r2 / (1.0 + r))
         return Gn, dG
-    x = 2.0 * u - 1.0
+    g, dg = _jop_cheb_eval(u)
     u2 = u * u
-    return u2 * _clenshaw(JOP_CHEB_G, x), u2 * u * _clenshaw(JOP_CHEB_DG, x)
+    return u2 * g, u2 * u * dg
 
 
 @njit(cache=True, error_model="numpy")
@@ -191,6 +203,39 @@ def builtin_Jn_dJn_I(I, p):
         Gn, dG = jop_Gn_u2_dGn(u)
         return -(p[2] - p[1]) * Gn, (p[2] - p[1]) * dG / p[3]
     return -p[2] * p[3] / 3.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_law_all(I, p):
+    """``(μ, μ', μ'', Jn, Jn')`` at I for a built-in law, sharing the divisions (three and
+    a logarithm for the Jop law: this is the inner loop of the rough-wall traces)."""
+    if p[0] == KIND_JOP:
+        a = p[3]
+        dm = p[2] - p[1]
+        s = 1.0 / (a + I)
+        mu = p[1] + dm * I * s
+        d1 = dm * a * s * s
+        d2 = -2.0 * d1 * s
+        if I == 0.0:
+            return mu, d1, d2, -dm / 3.0, dm / a
+        r = I / a
+        if r <= 1.0:
+            # u = a/I >= 1: the closed form in r = 1/u, with 1/(1+r) = a s and
+            # log(1+u) = -log(I s)
+            q = a * s
+            L = -math.log(I * s)
+            r2 = r * r
+            r3 = r2 * r
+            Gn = 1.0 / 3.0 - r + 3.0 * r2 + r3 * q - 4.0 * r3 * L
+            dG = 1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r3) * q * q + 12.0 * r2 * L - 4.0 * r2 * q
+        else:
+            u = a / I
+            g, dg = _jop_cheb_eval(u)
+            u2 = u * u
+            Gn = u2 * g
+            dG = u2 * u * dg
+        return mu, d1, d2, -dm * Gn, dm * dG / a
+    return p[1] + p[2] * I, p[2], 0.0, -p[2] * p[3] / 3.0, 0.0
 
 
 @njit(cache=True, error_model="numpy")

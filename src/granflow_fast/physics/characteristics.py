@@ -56,7 +56,8 @@ from numba import njit
 from .._numerics.roots import CONVERGED, make_brentq
 from ..integrate import make_solver
 from ..rheology import (builtin_d2mu_I, builtin_dJn_I, builtin_dmu_I, builtin_I_ref,
-                        builtin_Jn_dJn_I, builtin_Jn_I, builtin_mu_I, builtin_mu_surface)
+                        builtin_Jn_dJn_I, builtin_Jn_I, builtin_law_all, builtin_mu_I,
+                        builtin_mu_surface)
 
 HALF_PI = 0.5 * math.pi
 
@@ -96,13 +97,13 @@ TraceWork = namedtuple("TraceWork", "ws1 ws2 y0_1 atol_1 dir_1 term_1 y0_2 atol_
 
 Kernels = namedtuple(
     "Kernels",
-    "mu_I dmu_I d2mu_I Jn_I dJn_I Jn_dJn_I mu_surface I_ref beta_star dbeta_star beta_max B_star B_max "
+    "mu_I dmu_I d2mu_I Jn_I dJn_I Jn_dJn_I law_all mu_surface I_ref beta_star dbeta_star beta_max B_star B_max "
     "I_eq v_star H_star f_over_eta rhs_char trace_line trace_line_dense solve_noslip phase1 "
     "phase2 workspaces",
 )
 
 
-def make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, mu_surface, I_ref):
+def make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, law_all, mu_surface, I_ref):
     """Build the compiled kernels for one family of laws.
 
     Parameters
@@ -113,6 +114,8 @@ def make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, mu_surface, I_ref):
         rough-wall shooting (:mod:`.tangency`).
     Jn_dJn_I : njit function ``(I, p) -> (float, float)``
         ``(Jn, dJn/dI)`` together (the built-in laws share their logarithm).
+    law_all : njit function ``(I, p) -> (μ, μ', μ'', Jn, Jn')``
+        All five together (the built-in laws share their divisions).
     mu_surface : njit function ``(p) -> float``
         ``μ(I -> ∞)``, possibly ``inf``.
     I_ref : njit function ``(p) -> float``
@@ -383,13 +386,14 @@ def make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, mu_surface, I_ref):
             return TRACE_FAILED, H, Bm, math.nan, math.nan, math.nan, nfev
         return OK, H, Bm, xi, ell, area, nfev
 
-    return Kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, mu_surface, I_ref, beta_star, dbeta_star,
+    return Kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, law_all, mu_surface, I_ref, beta_star, dbeta_star,
                    beta_max, B_star, B_max, I_eq, v_star, H_star, f_over_eta, rhs1, trace_line,
                    trace_line_dense, solve_noslip, phase1, phase2, workspaces)
 
 
 BUILTIN = make_kernels(builtin_mu_I, builtin_dmu_I, builtin_d2mu_I, builtin_Jn_I,
-                       builtin_dJn_I, builtin_Jn_dJn_I, builtin_mu_surface, builtin_I_ref)
+                       builtin_dJn_I, builtin_Jn_dJn_I, builtin_law_all, builtin_mu_surface,
+                       builtin_I_ref)
 
 _B_star = BUILTIN.B_star
 _B_max = BUILTIN.B_max

@@ -86,7 +86,12 @@ def make_custom_kernels(law):
     def Jn_dJn_I(I, p):
         return Jn_I(I, p), dJn_I(I, p)
 
-    return make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, mu_surface, I_ref)
+    @njit(cache=False, error_model="numpy")
+    def law_all(I, p):
+        return mu_I(I, p), dmu_I(I, p), d2mu_I(I, p), Jn_I(I, p), dJn_I(I, p)
+
+    return make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, law_all, mu_surface,
+                        I_ref)
 
 
 @njit(cache=True, error_model="numpy")

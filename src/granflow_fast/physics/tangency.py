@@ -5,31 +5,49 @@ The rough-wall shooting (:mod:`.matching`) labels a line by ``v = e^ψ = 1/sqrt(
 ``(ξ_t, η_t)`` and the area ``A`` between the surface, the wall and the line, the
 derivatives of the residual ``G = ln ξ_t`` with respect to δ (Newton's method) and to v
 (the implicit-function predictor along the march).  They come from the variational
-equations of the line, traced by the same integrator in the same steps as the line
-itself (the sensitivity components are left out of the error norm, so the steps are
-those of the line), not from finite differences.
+equations of the line, integrated by the same integrator in the same steps as the line
+(the sensitivity components are left out of the error norm, so the steps are those of
+the line alone), not from finite differences.
 
-Phase 1 (Eqs. 22–24 in ``s``; state ``ξ, ζ = 1 - η, α, A``) carries
-``S = ∂(ξ, ζ, α, A)/∂δ`` and ``∂(ξ, ζ, α)/∂v`` with ``dS/ds = J S + ∂f/∂p``, where the
-Jacobian ``J`` of Eq. 24 contains ``μ''(I)``; see :func:`make_tangency` for the entries.
-Phase 2 (the first integral, Eqs. 26–27, in ``u = sqrt(η)``) is a quadrature, and so are
-its sensitivities:
+The line.  With ``f = F/H`` (Eq. 26, lengths over H) and ``g = μ(I) η`` (``|dX/ds|``
+over H, Eq. 27), ``f/g = cos α`` and the line is the quadrature
 
 .. math::
 
-    \\frac{d}{du}\\frac{\\partial ξ}{\\partial p} = -\\frac{2u\\,g}{G^3}
-        \\Big(g \\frac{\\partial f}{\\partial p} - f \\frac{\\partial g}{\\partial p}\\Big),
-    \\qquad G = \\sqrt{g^2 - f^2},
+    \frac{dξ}{dη} = -\frac{f}{\sqrt{g^2 - f^2}}, \qquad
+    f = c_0 + η \tan θ + 2β η^{3/2} Jn(I), \qquad I = I_{ref} v/\sqrt{η},
 
-with ``f = F/(Hη)`` and ``g = μ(I)``.  At a tangency ``dξ/ds = 0`` (phase 1, ``α = π/2``)
-or ``f = 0`` (phase 2), so ``∂ξ_t/∂p`` is the sensitivity itself; ``η_t`` and the area
-move with the event: ``∂t_e/∂p = -(∂g_e/∂p) / (dg_e/dt)`` for the event function
-``g_e``.  The switch between the phases, at the fixed depth ``η = ETA_SWITCH``, is
-handled the same way.
+with ``c0 = 2 Jn(I_H) δ`` (``I_H = I_ref v``; the cancellation-free form of Eq. 26, see
+:mod:`.characteristics`).  It is integrated in two phases:
 
-Parameters enter through ``β = β*(v) - δ`` (``∂β/∂δ = -1``, ``∂β/∂v = β*'(v)``) and
-``c0 = F(0)/H = 2 Jn(I_H) δ``, ``I_H = I_ref v`` (``∂c0/∂δ = 2 Jn(I_H)``,
-``∂c0/∂v = 2 I_ref Jn'(I_H) δ``).
+1. from the axis in ``w = sqrt(1 - η)`` down to ``η = ETA_SWITCH``:
+   ``dξ/dw = 2f / sqrt(D (g + f))`` with ``D = (g - f)/w²``, analytic at ``w = 0``
+   (``D(0) = I_ref μ'(I_H) (β_max - β)``, Eq. 25).  Below ``W_GAUSS``, D is formed from
+   Gauss rules on the short intervals ``[I_H, I]`` and ``[η, 1]``,
+   ``g - f = w² (tanθ - μ_H) + η (μ(I) - μ_H) - I_ref β ∫_η^1 sqrt(t) μ'(I_H/sqrt(t)) dt``,
+   since the subtraction ``g - f`` loses ``eps/w²``;
+2. from there in ``u = sqrt(η)``: ``dξ/du = -2u f_η / sqrt(μ² - f_η²)``, ``f_η = f/η``.
+
+In ``w`` the start of the line, where it leaves the axis horizontally, is a regular end
+of a quadrature: Eqs. 22–24 in the parameter s (:mod:`.characteristics`) need about three
+times as many steps there.  The tangency (``α = π/2``) is the event ``f = 0`` in either
+phase; a line with ``δ = 0`` (``c0 = 0``) reaches the surface instead.  ``A = ∫ ξ dη``
+rides along.
+
+Sensitivities, for ``p = δ, v``:
+
+.. math::
+
+    \frac{d}{dw}\frac{\partial ξ}{\partial p}
+        = \frac{2 f_p}{\sqrt{Q}} - \frac{f}{Q^{3/2}}\big(D_p (g + f) + D (g_p + f_p)\big),
+    \qquad Q = D (g + f),
+
+and likewise in u; ``∂A/∂δ`` is a quadrature of the same kind.  At the tangency
+``dξ/dt = 0``, so ``∂ξ_t/∂p`` is the sensitivity itself; ``η_t`` and the area move with
+the event, ``∂t_e/∂p = -f_p / (df/dt)``.  The parameters enter through
+``β = β*(v) - δ`` (``∂β/∂δ = -1``, ``∂β/∂v = β*'(v)``) and ``c0`` (``∂c0/∂δ = 2 Jn(I_H)``,
+``∂c0/∂v = 2 I_ref Jn'(I_H) δ``).  ``test_rough_engine.py`` checks every derivative against
+a central difference of the trace.
 """
 
 from __future__ import annotations
@@ -59,12 +77,12 @@ ATOL_OFF = 1e300
 ETA_SWITCH = 0.5
 W_SWITCH = math.sqrt(1.0 - ETA_SWITCH)
 #: Below this w, D = (g - f)/w² is formed from Gauss rules rather than by subtraction: the
-#: subtraction loses eps (g + f)/(D w²) relatively, 1.3e-15/D at this w.
-W_GAUSS = 0.25
+#: subtraction loses eps (g + f)/(D w²) relatively, 3.6e-15/D at this w.
+W_GAUSS = 0.15
 #: Gauss–Legendre nodes on [0, 1] for those rules: the integrands are analytic on
-#: t = 1 - w² σ in [1 - W_GAUSS², 1], far from their branch point at t = 0 (error below
-#: 1e-14 with 4 nodes).
-N_GAUSS = 4
+#: t = 1 - w² σ in [1 - W_GAUSS², 1], ~90 half-lengths from their branch point at t = 0
+#: (error ~1e-14 with 3 nodes).
+N_GAUSS = 3
 _gx, _gw = np.polynomial.legendre.leggauss(N_GAUSS)
 GAUSS_X = 0.5 * (_gx + 1.0)
 GAUSS_W = 0.5 * _gw
@@ -94,7 +112,7 @@ def make_tangency(K):
     d2mu_I = K.d2mu_I
     Jn_I = K.Jn_I
     dJn_I = K.dJn_I
-    Jn_dJn_I = K.Jn_dJn_I
+    law_all = K.law_all
     I_ref = K.I_ref
     beta_star = K.beta_star
     dbeta_star = K.dbeta_star
@@ -127,43 +145,43 @@ def make_tangency(K):
         return D, D_d, D_v, f_d
 
     @njit(cache=False, error_model="numpy")
-    def rhs1(w, y, dydt, tan_theta, beta, v, c0, eta_switch, p, db_dv, dc0_dd, dc0_dv):
+    def rhs1(w, y, dydt, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
         # The first integral (Eqs. 26-27) in w = sqrt(1 - η) from the axis, and its
-        # sensitivities: dξ/dw = 2f/sqrt(D (g + f)), dA/dw = 2 w ξ
+        # sensitivities: dξ/dw = 2f/sqrt(D (g + f)), dA/dw = 2 w ξ.  (Divisions are few and
+        # shared: they dominate the cost of this right-hand side.)
         Ir = I_ref(p)
         I_H = Ir * v
         w2 = w * w
         eta = 1.0 - w2
         se = math.sqrt(eta)
         I = I_H / se
-        Jn, dJ = Jn_dJn_I(I, p)
-        m = mu_I(I, p)
-        d = dmu_I(I, p)
+        m, d, d2, Jn, dJ = law_all(I, p)
         e32 = eta * se
         f = c0 + eta * tan_theta + 2.0 * beta * e32 * Jn
         g = eta * m
         f_v = dc0_dv + 2.0 * e32 * Jn * db_dv + 2.0 * beta * eta * Ir * dJ
-        g_v = eta * d * Ir / se
+        g_v = d * Ir * se
         if w < W_GAUSS:
-            D, D_d, D_v, f_d = _D_gauss(w, eta, se, I_H, tan_theta, beta, p, Ir,
-                                        mu_I(I_H, p), dmu_I(I_H, p), db_dv)
+            D, D_d, D_v, f_d = _D_gauss(w, eta, se, I_H, tan_theta, beta, p, Ir, mu_H, dmu_H,
+                                        db_dv)
         else:
+            iw2 = 1.0 / w2
             f_d = dc0_dd - 2.0 * e32 * Jn
-            D = (g - f) / w2
-            D_d = -f_d / w2
-            D_v = (g_v - f_v) / w2
+            D = (g - f) * iw2
+            D_d = -f_d * iw2
+            D_v = (g_v - f_v) * iw2
         gf = g + f
         Qd = D * gf
-        sq = math.sqrt(Qd)
-        inv3 = f / (Qd * sq)
-        dydt[0] = 2.0 * f / sq
+        isq = 1.0 / math.sqrt(Qd)
+        inv3 = f * isq * isq * isq
+        dydt[0] = 2.0 * f * isq
         dydt[1] = 2.0 * w * y[0]
-        dydt[2] = 2.0 * f_d / sq - inv3 * (D_d * gf + D * f_d)
+        dydt[2] = 2.0 * f_d * isq - inv3 * (D_d * gf + D * f_d)
         dydt[3] = 2.0 * w * y[2]
-        dydt[4] = 2.0 * f_v / sq - inv3 * (D_v * gf + D * (g_v + f_v))
+        dydt[4] = 2.0 * f_v * isq - inv3 * (D_v * gf + D * (g_v + f_v))
 
     @njit(cache=False, error_model="numpy")
-    def ev_f1(w, y, tan_theta, beta, v, c0, eta_switch, p, db_dv, dc0_dd, dc0_dv):
+    def ev_f1(w, y, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
         # F/H: 0 at the tangency (α = π/2)
         eta = 1.0 - w * w
         se = math.sqrt(eta)
@@ -171,37 +189,31 @@ def make_tangency(K):
 
     phase1 = make_solver(rhs1, events=(ev_f1,), inplace=True)
 
-    @njit(cache=False, error_model="numpy", inline="always")
-    def _fe(u, tan_theta, beta, c0, Jn):
-        # f = F/(Hη) (Eq. 26, cancellation-free form) at η = u²
-        return c0 / (u * u) + tan_theta + 2.0 * beta * u * Jn
-
     @njit(cache=False, error_model="numpy")
-    def rhs2(u, y, dydt, tan_theta, beta, v, c0, eta_switch, p, db_dv, dc0_dd, dc0_dv):
+    def rhs2(u, y, dydt, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
         # dξ/du = -2u f/G, dA/du = -2u ξ and their sensitivities (module docstring)
         if u == 0.0:
             for i in range(N_STATE):
                 dydt[i] = 0.0
             return
         Ir = I_ref(p)
-        I = Ir * v / u
-        Jn, dJ = Jn_dJn_I(I, p)
-        fe = _fe(u, tan_theta, beta, c0, Jn)
-        ge = mu_I(I, p)
-        G2 = (ge - fe) * (ge + fe)
-        G = math.sqrt(G2)
-        dydt[0] = -2.0 * u * fe / G
+        iu = 1.0 / u
+        iu2 = iu * iu
+        I = Ir * v * iu
+        ge, d, d2, Jn, dJ = law_all(I, p)
+        fe = c0 * iu2 + tan_theta + 2.0 * beta * u * Jn
+        iG = 1.0 / math.sqrt((ge - fe) * (ge + fe))
+        dydt[0] = -2.0 * u * fe * iG
         dydt[1] = -2.0 * u * y[0]
-        common = -2.0 * u * ge / (G2 * G)
-        fe_d = dc0_dd / (u * u) - 2.0 * u * Jn
+        common = -2.0 * u * ge * iG * iG * iG
+        fe_d = dc0_dd * iu2 - 2.0 * u * Jn
         dydt[2] = common * ge * fe_d
         dydt[3] = -2.0 * u * y[2]
-        fe_v = dc0_dv / (u * u) + 2.0 * u * Jn * db_dv + 2.0 * beta * Ir * dJ
-        ge_v = dmu_I(I, p) * Ir / u
-        dydt[4] = common * (ge * fe_v - fe * ge_v)
+        fe_v = dc0_dv * iu2 + 2.0 * u * Jn * db_dv + 2.0 * beta * Ir * dJ
+        dydt[4] = common * (ge * fe_v - fe * d * Ir * iu)
 
     @njit(cache=False, error_model="numpy")
-    def ev_f(u, y, tan_theta, beta, v, c0, eta_switch, p, db_dv, dc0_dd, dc0_dv):
+    def ev_f(u, y, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
         # F/H = u² f: 0 at the tangency (α = π/2)
         if u == 0.0:
             return c0
@@ -252,8 +264,8 @@ def make_tangency(K):
         I_H = Ir * v
         Jn_H = Jn_I(I_H, p)
         c0 = 2.0 * Jn_H * delta
-        args = (tan_theta, beta, v, c0, ETA_SWITCH, p, dbeta_star(v, tan_theta, p),
-                2.0 * Jn_H, 2.0 * Ir * dJn_I(I_H, p) * delta)
+        args = (tan_theta, beta, v, c0, mu_I(I_H, p), p, dbeta_star(v, tan_theta, p),
+                2.0 * Jn_H, 2.0 * Ir * dJn_I(I_H, p) * delta, dmu_I(I_H, p))
         for i in range(N_CONTROLLED):
             tw.atol[i] = rtol * ATOL_FACTOR * NORM
         for i in range(N_STATE):
