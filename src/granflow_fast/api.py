@@ -362,10 +362,9 @@ _ROUGH_MESSAGES = {
     -20: "the wall-tangency shooting failed to bracket or converge",
     -21: "no iso-line from this depth can be tangent to the wall",
     -22: "the march in depth did not reach the end of the flow (v -> 0)",
+    -23: ("invariant violated: the wall depth of the last line differs between the march and "
+          "its shooting"),
 }
-#: Consistency of the wall depth at h_max: the march's Y_w = y_t/a (integrated from its
-#: implicit-function derivative) against the shooting of the last line.
-WALL_DEPTH_CHECK = 1e-5
 
 
 def _rough_kernel(law, K, builtin):
@@ -391,15 +390,9 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
                                     mz.DEFAULT_CFG)
     work = dict(nfev=int(cn[mz.C_NFEV]),
                 n_outer_steps=int(steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]),
-                n_shootings=int(cn[mz.C_SHOOT]), n_traces=int(cn[mz.C_TRACE]))
+                n_shootings=int(cn[mz.C_SHOOT]), n_traces=int(cn[mz.C_TRACE]),
+                n_fallbacks=int(cn[mz.C_FALLBACK]))
     nan = math.nan
-    if st == ch.OK:
-        y_end = math.exp(sc[mz.S_ZMAX]) * sc[mz.S_ETA_END]
-        if not abs(sc[mz.S_YW_END] - y_end) <= WALL_DEPTH_CHECK * max(y_end, 1e-300):
-            return res.ChannelResult(
-                status=res.FAILED, v_max=nan, q=nan, **work, **bagnold, **common,
-                message=(f"invariant violated: the wall depth of the last line is {y_end!r} "
-                         f"from its shooting but {sc[mz.S_YW_END]!r} from the march"))
     if st != ch.OK:
         msg = _ROUGH_MESSAGES.get(st, f"kernel status {st}")
         return res.ChannelResult(status=res.FAILED, message=msg, v_max=nan, q=nan, **work,
@@ -411,8 +404,8 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
     extra = _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall) if profiles else {}
     return res.ChannelResult(
         status=res.OK, message="ok", v_max=v_max, q=q, h_max=h_max, h_max_over_a=h_max / a,
-        w_wall_surface=w_wall, Lambda_mu_s=lambda_eq14(R), **work, **extra, **bagnold,
-        **common)
+        w_wall_surface=w_wall, Lambda_mu_s=lambda_eq14(R),
+        rel_accuracy=ROUGH_ACCURACY_PER_RTOL * rtol, **work, **extra, **bagnold, **common)
 
 
 def _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall):

@@ -74,8 +74,9 @@ def _digits(accuracy):
 
 
 #: Claimed relative accuracy per unit rtol (the tests bound the errors by these multiples:
-#: tests/test_constant_friction.py, test_bagnold.py, test_matching_vs_quadrature.py).
-ACCURACY_PER_RTOL = {"deadzone": 50.0, "no-slip": 100.0, "rough": 10.0}
+#: tests/test_constant_friction.py, test_bagnold.py); the rough wall's is
+#: api.ROUGH_ACCURACY_PER_RTOL (tests/test_matching_vs_quadrature.py).
+ACCURACY_PER_RTOL = {"deadzone": 50.0, "no-slip": 100.0}
 
 
 # ------------------------------------------------------------------ deadzone
@@ -180,7 +181,8 @@ def _cmd_solve(ns):
                     rtol=ns.rtol), ns.plot)
         except OSError as exc:
             return _fail(f"cannot write {ns.plot}: {exc}")
-    acc = ACCURACY_PER_RTOL[r.wall] * r.rtol
+    per_rtol = api.ROUGH_ACCURACY_PER_RTOL if r.wall == "rough" else ACCURACY_PER_RTOL[r.wall]
+    acc = per_rtol * r.rtol
     spec = f".{_digits(acc)}g"
     lines = [f"granular channel flow, theta = {r.theta_deg:g} deg, wall = {r.wall}, law = {law!r}",
              f"status: {r.status}"]

@@ -44,9 +44,6 @@ NOSLIP_END_GAP = 1e-6
 #: Ends of the rough-wall sweep, in tan θ.  Closer than about 3e-4 to μs the rough-wall solver
 #: returns "no iso-line from this depth can be tangent to the wall" at its default tolerance.
 ROUGH_END_GAP = 1e-3
-#: Tolerances tried in turn when a rough-wall slope fails at the default one (the failure
-#: near μ2 depends on the exact input; a tighter tolerance is also a more accurate answer).
-ROUGH_RETRY_RTOLS = (1e-8, 1e-9)
 #: Fig. 11: slopes as fractions of the way from μs to μ2, then the paper's last three profiles
 #: at 0.991, 0.994 and 0.997 μ2.
 FIG11_FRACTIONS = (0.05, 0.2, 0.4, 0.6, 0.8)
@@ -95,11 +92,6 @@ def sweep(tans, wall, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None):
         if wall == "rough":
             kw["profiles"] = False
         r = api.solve_channel(_theta(t), **kw)
-        if wall == "rough":
-            for rt in ROUGH_RETRY_RTOLS:
-                if r.success:
-                    break
-                r = api.solve_channel(_theta(t), rtol=rt, **kw)
         if not r.success:
             failed.append((float(t), r.message))
             continue
@@ -267,10 +259,6 @@ def _sweep_text(ctx):
     ns, ro = ctx.noslip(), ctx.rough()
     text = (f"{ns['tan_theta'].size} no-slip and {ro['tan_theta'].size} rough-wall slopes, "
             f"{ctx.law_text}, {ctx.geom_text}")
-    retried = int(np.sum(ro["rtol"] < api.DEFAULT_RTOL_ROUGH))
-    if retried:
-        text += (f"; {retried} rough-wall slope(s) failed at the default tolerance and were "
-                 "solved at a tighter one")
     if ro["failed"]:
         text += f"; {len(ro['failed'])} rough-wall slope(s) failed and are left out"
     return text
@@ -367,10 +355,6 @@ def _fig11(ctx):
     results = []
     for t in tans:
         r = api.solve_channel(_theta(t), **ctx.geom)
-        for rt in ROUGH_RETRY_RTOLS:
-            if r.success:
-                break
-            r = api.solve_channel(_theta(t), rtol=rt, **ctx.geom)
         if not r.success:
             raise RuntimeError(f"Fig. 11: rough wall failed at tan(theta) = {t:.6g}: {r.message}")
         results.append(r)

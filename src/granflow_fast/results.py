@@ -100,9 +100,13 @@ class ChannelResult:
     Profiles: ``profile_h``/``profile_w`` on the axis with ``profile_psi`` = ψ(h) (Eq. 29;
     -inf at h_max), ``wall_y``/``wall_w`` on the wall.
 
+    ``rel_accuracy`` (rough wall): the relative accuracy of h_max, v_max, q and
+    w_wall_surface that the tests prove at this rtol (``api.ROUGH_ACCURACY_PER_RTOL`` rtol).
+
     Work (rough wall): ``nfev`` counts every right-hand-side evaluation of every line
     trace (profiles included), ``n_traces`` the line traces, ``n_shootings`` the
-    wall-tangency shootings (one per stage of the march) and ``n_outer_steps`` the march's
+    wall-tangency shootings (one per stage of the march), ``n_fallbacks`` the shootings that
+    needed the bracketing fallback after Newton's method, and ``n_outer_steps`` the march's
     accepted steps.
     """
 
@@ -133,6 +137,8 @@ class ChannelResult:
     n_outer_steps: int = 0
     n_shootings: int = 0
     n_traces: int = 0
+    n_fallbacks: int = 0
+    rel_accuracy: float = math.nan
     law: object = field(repr=False, default=None)
     profile_h: np.ndarray = field(repr=False, default=None)
     profile_w: np.ndarray = field(repr=False, default=None)

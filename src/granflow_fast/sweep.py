@@ -44,6 +44,7 @@ import numpy as np
 from . import api
 from ._parallel import numba_threads
 from ._validate import check_number
+from .physics import matching as mz
 from .physics import sweep as ks
 
 #: Status code -> name of a sweep row.
@@ -61,9 +62,9 @@ KERNEL_MESSAGES = {
     -20: "the wall-tangency shooting failed to bracket or converge",
     -21: "no iso-line from this depth can be tangent to the wall",
     -22: "the march in depth did not reach the end of the flow (v -> 0)",
-    ks.INVARIANT_VIOLATED: ("invariant violated: Bagnold line shorter than its chord (no-slip), "
-                            "or the wall depth at h_max differs between the march and the last "
-                            "shooting (rough)"),
+    -23: ("invariant violated: the wall depth of the last line differs between the march and "
+          "its shooting"),
+    ks.INVARIANT_VIOLATED: "invariant violated: Bagnold line shorter than its chord",
 }
 
 WALLS = ("rough", "no-slip")
@@ -261,7 +262,7 @@ def _compute_rows(spec, start, stop, threads):
     with numba_threads(threads):
         ks.solve_points(a_ns, a_r, cols["theta_deg"], cols["mu_s"], cols["mu_2"],
                         cols["I0"], cols["wall"], s["half_width"], s["diameter"], s["g"],
-                        s["rtol_rough"], s["rtol_noslip"], fo, io, threads)
+                        s["rtol_rough"], s["rtol_noslip"], mz.DEFAULT_CFG, fo, io, threads)
     rows = np.empty(n, dtype=_ROW_DTYPE)
     for j, c in enumerate(FLOAT_COLUMNS):
         rows[c] = fo[:, j]

@@ -104,6 +104,12 @@ N_CFG = 11
 SHOOT_FAILED = -20
 NO_TANGENCY = -21
 OUTER_FAILED = -22
+#: The invariant checked before returning: the wall depth of the last line, from the march
+#: (Y_w, integrated from its implicit-function derivative outside the error control) and
+#: from its shooting, agree to WALL_DEPTH_CHECK + 10 rtol relatively (measured 1e-7 ...
+#: 2e-3 for rtol 1e-10 ... 1e-3).
+WALL_DEPTH_MISMATCH = -23
+WALL_DEPTH_CHECK = 1e-5
 
 # Slots of the shooting result `res`.
 R_DELTA = 0
@@ -614,6 +620,9 @@ def make_matching(K, T=None):
         scalars[S_QMAX] = ws_b.y[2]
         scalars[S_ETA_END] = res[R_ETA]
         scalars[S_YW_END] = ws_b.y[3]
+        y_end = math.exp(ws_b.y[0]) * res[R_ETA]
+        if not abs(ws_b.y[3] - y_end) <= (WALL_DEPTH_CHECK + 10.0 * rtol) * y_end:
+            return WALL_DEPTH_MISMATCH, scalars, counters, steps, prof[:m]
         return ch.OK, scalars, counters, steps, prof[:m]
 
     @njit(cache=False, error_model="numpy")

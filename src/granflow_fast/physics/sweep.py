@@ -32,11 +32,8 @@ ST_OK = 0
 ST_NO_STEADY_FLOW = 1
 ST_FAILED = 2
 ST_INVALID = 3
-#: kernel code of the invariants (api.solve_channel): no-slip "arc length >= chord", rough
-#: "the wall depth at h_max from the march equals the last shooting's"
+#: kernel code of the no-slip invariant "arc length >= chord" (api.solve_channel)
 INVARIANT_VIOLATED = -30
-#: as api.WALL_DEPTH_CHECK
-WALL_DEPTH_CHECK = 1e-5
 
 #: Float columns written by the kernel, in this order.
 FLOAT_COLUMNS = ("tan_theta", "H_star", "psi_star", "B_max_at_H_star", "h_bagnold",
@@ -77,12 +74,12 @@ def lambda_eq14(R):
 
 @njit(cache=True, error_model="numpy")
 def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d, g,
-                rtol, fo, io):
+                rtol, cfg, fo, io):
     """One point: writes the row ``fo`` (NF floats) and ``io`` (NI ints).
 
     ``rtol`` is the tolerance of the point's wall type (the rough-wall march's tolerance,
-    whose traces run at ``matching.INNER_RTOL_FACTOR`` times it, or the no-slip one), as
-    ``solve_channel(rtol=...)``.
+    whose traces run at ``matching.INNER_RTOL_FACTOR`` times it, or the no-slip one), and
+    ``cfg`` the rough-wall settings (``matching.DEFAULT_CFG``), as ``solve_channel`` uses them.
     """
     nan = math.nan
     for k in range(NF):
@@ -139,16 +136,11 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
         io[I_STATUS] = ST_OK
         return
     st, sc, cn, steps, prof = _call_rough(
-        addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False,
-                     mz.DEFAULT_CFG.copy()))
+        addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False, cfg))
     io[I_NOUTER] = steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]
     io[I_NFEV] = cn[mz.C_NFEV]
     io[I_NSHOOT] = cn[mz.C_SHOOT]
     io[I_NTRACE] = cn[mz.C_TRACE]
-    if st == ch.OK:
-        y_end = math.exp(sc[mz.S_ZMAX]) * sc[mz.S_ETA_END]
-        if not abs(sc[mz.S_YW_END] - y_end) <= WALL_DEPTH_CHECK * max(y_end, 1e-300):
-            st = INVARIANT_VIOLATED
     if st != ch.OK:
         io[I_STATUS] = ST_FAILED
         io[I_KSTATUS] = st
@@ -173,7 +165,7 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d, g,
-                 rtol_rough, rtol_noslip, fout, iout, nt):
+                 rtol_rough, rtol_noslip, cfg, fout, iout, nt):
     """Solve every point ``k`` of the 1-D input arrays into rows ``fout[k]``, ``iout[k]``.
 
     ``wall[k]`` is 0 (rough) or 1 (no-slip).  ``nt`` worker lanes (the thread count:
@@ -189,4 +181,4 @@ def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d,
                 break
             rough = wall[k] == 0
             solve_point(addr_noslip, addr_rough, theta_deg[k], mu_s[k], mu_2[k], I0[k], rough,
-                        a, d, g, rtol_rough if rough else rtol_noslip, fout[k], iout[k])
+                        a, d, g, rtol_rough if rough else rtol_noslip, cfg, fout[k], iout[k])

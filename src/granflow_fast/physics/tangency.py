@@ -1,4 +1,4 @@
-"""The wall-tangency trace of one iso-velocity line with its sensitivities (Sect. 4.2.2).
+r"""The wall-tangency trace of one iso-velocity line with its sensitivities (Sect. 4.2.2).
 
 The rough-wall shooting (:mod:`.matching`) labels a line by ``v = e^ψ = 1/sqrt(H)`` and
 ``δ = β*(v) - β`` (``β = B v``, Eqs. 21 and 28) and needs, besides the tangency point
