@@ -1,8 +1,110 @@
-"""Put tests/ on sys.path so that test modules can ``from highprec import ...``."""
+"""Session set-up of the test suite.
 
+* ``tests/`` goes on ``sys.path`` so that test modules can ``from highprec import ...``.
+* numba's cache goes to a directory of its own, keyed on a hash of the package's sources.
+  A cached kernel embeds the code of the functions it calls from other modules, but numba
+  invalidates it only when the kernel's own file changes (docs/stability.md §8), so a cache
+  next to the sources can run kernels compiled from older sources.  Here every source edit
+  gives a new, empty directory (the first run after it compiles everything, minutes), and an
+  unchanged tree reuses its directory (a warm run).  ``NUMBA_CACHE_DIR`` is set before
+  numba reads it, and is inherited by the subprocesses the tests start (CLI, kill -9).
+  The directory is ``.numba-cache/<key>`` in the checkout (``GRANFLOW_TEST_CACHE_ROOT``
+  overrides the root); the least recently used keys beyond ``KEEP_KEYS`` are deleted.
+* the ``slow`` marker: ``python -m pytest -m "not slow"`` is the fast lane (docs/guide.md).
+* hypothesis profiles: ``ci`` (the default: derandomized, so that a run is reproducible)
+  and ``explore`` (``--hypothesis-profile=explore``: random, more examples).
+"""
+
+import hashlib
+import importlib.metadata
+import importlib.util
 import os
+import shutil
 import sys
+import time
+from pathlib import Path
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-if _HERE not in sys.path:
-    sys.path.insert(0, _HERE)
+_HERE = Path(__file__).resolve().parent
+if str(_HERE) not in sys.path:
+    sys.path.insert(0, str(_HERE))
+
+#: Cache directories (source versions) kept besides the current one.
+KEEP_KEYS = 3
+#: Modules of the slow lane that are not marked in their own file.
+SLOW_MODULES = {"test_matching_vs_quadrature.py"}
+
+
+def _package_dir():
+    """The directory of the ``granflow_fast`` that the tests import (not imported here)."""
+    spec = importlib.util.find_spec("granflow_fast")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("granflow_fast is not importable: pip install -e '.[test]'")
+    return Path(next(iter(spec.submodule_search_locations))).resolve()
+
+
+def sources_key(pkg):
+    """Hash of every ``.py`` file of the package (names and contents) and the toolchain."""
+    h = hashlib.sha256()
+    for path in sorted(pkg.rglob("*.py")):
+        h.update(path.relative_to(pkg).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    h.update(f"{sys.version}|numba {importlib.metadata.version('numba')}|"
+             f"numpy {importlib.metadata.version('numpy')}".encode())
+    return h.hexdigest()[:20]
+
+
+def _prune(root, current):
+    """Delete the cache directories of older sources (least recently used first)."""
+    others = [p for p in root.iterdir() if p.is_dir() and p != current]
+    others.sort(key=lambda p: p.stat().st_mtime, reverse=True)
+    for old in others[KEEP_KEYS:]:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _fresh_numba_cache():
+    pkg = _package_dir()
+    root = Path(os.environ.get("GRANFLOW_TEST_CACHE_ROOT", _HERE.parent / ".numba-cache"))
+    cache = root / sources_key(pkg)
+    cache.mkdir(parents=True, exist_ok=True)
+    now = time.time()
+    os.utime(cache, (now, now))  # last use, for _prune
+    _prune(root, cache)
+    os.environ["NUMBA_CACHE_DIR"] = str(cache)
+    if "numba" in sys.modules:  # a plugin imported numba before us: make it re-read
+        from numba.core import config
+
+        config.reload_config()
+    return cache
+
+
+NUMBA_CACHE = _fresh_numba_cache()
+
+
+def _hypothesis_profiles():
+    from hypothesis import settings
+
+    settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+    settings.register_profile("explore", deadline=None, max_examples=500)
+    return settings
+
+
+_HYPOTHESIS = _hypothesis_profiles()
+
+
+def pytest_configure(config):
+    if not config.getoption("--hypothesis-profile", default=None):
+        _HYPOTHESIS.load_profile("ci")
+
+
+def pytest_report_header(config):
+    return f"numba cache: {NUMBA_CACHE}"
+
+
+def pytest_collection_modifyitems(config, items):
+    import pytest
+
+    for item in items:
+        if item.path.name in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)

@@ -8,6 +8,7 @@ import math
 
 import highprec as hp
 import highprec_lines as hpl
+import mpmath as mp
 import numpy as np
 import pytest
 from numba import njit
@@ -20,6 +21,9 @@ SCALARS = ["H_star", "psi_star", "B_max_at_H_star", "h_bagnold", "L_theta", "sur
            "v_max", "q", "q_paper"]
 # θ = 20.85° is the paper's tanθ -> μs case (X ~ 1e7); 32.6° has μ2 - tanθ = 5e-4 (H* ~ 5e-6)
 THETAS = [20.85, 21.0, 22.6, 25.0, 28.0, 31.0, 32.5, 32.6]
+
+
+EPS = np.finfo(float).eps
 
 
 def rel_err(x, ref):
@@ -96,16 +100,23 @@ def test_L_theta_range_and_h_bagnold_limits():
 def test_B_star_line_reaches_surface_with_zero_dX_ds():
     # Any H with B*(H) < B_max(H), not only H*: with B = B*(H) the line of Eqs. 22-24 ends on Y = 0
     law = JopLaw()
+    mp_law = hp.MpJop()
     t = math.tan(math.radians(22.6))
     for H in (10.0, 65.0, 120.0):
         B = ch.builtin_B_star(H, t, law.params)
         st, kind, xi, eta, ell, area, nfev = ch.builtin_trace_line(t, B, H, 0.0, law.params, 1e-10, 0.5)
         assert st == ch.OK and kind == ch.REACHED_SURFACE and eta == 0.0
-        # dX/ds = F -> 0 at the surface: F/(H η) tends to tanθ (finite), so F = O(η)
+        # dX/ds = F -> 0 at the surface: F/(H η) = tanθ + 2B J(Y)/(H Y) (Eq. 26, c0 = 0) with
+        # J(Y) ~ -Δμ Y^{5/2}/5 as Y -> 0, so F/(Hη) - tanθ ~ -(2BΔμ/5) sqrt(H) η^{3/2}: F = O(η)
         for eta_small in (1e-6, 1e-9):
             v = 1 / math.sqrt(H)
             fe = ch.builtin_f_over_eta(eta_small, t, B * v, v, 0.0, law.params)
-            assert fe == pytest.approx(t, rel=1e-2)
+            with mp.workdps(30):
+                Y = mp.mpf(eta_small) * H
+                dev = 2 * mp.mpf(B) * hp.J(Y, mp_law) / (H * Y)  # 30 digits, by quadrature
+            assert fe - t == pytest.approx(float(dev), rel=1e-9, abs=4 * EPS * t)
+            lead = -2 * B * 0.26 / 5 * math.sqrt(H) * eta_small**1.5
+            assert float(dev) == pytest.approx(lead, rel=3 * math.sqrt(eta_small * H))
 
 
 def test_B_above_B_max_does_not_rise():
@@ -119,6 +130,50 @@ def test_B_above_B_max_does_not_rise():
     assert st == ch.DOES_NOT_RISE
 
 
+def _ulps(x, k):
+    """x moved by k ulps (k < 0: down)."""
+    for _ in range(abs(k)):
+        x = np.nextafter(x, math.copysign(math.inf, k))
+    return x
+
+
+@pytest.mark.parametrize("H", [5.0, 65.0, 1000.0, 1e6])  # B_max > B* below the cross of Fig. 4
+@pytest.mark.parametrize("k", [0, 1, 4])
+def test_B_at_and_just_above_B_max_does_not_rise(H, k):
+    # Eq. 24 at the start: dα/ds = 0 at B = B_max, and then α = 0, η = 1 for ever (the
+    # right-hand side does not depend on ξ): the line runs along its start depth and never
+    # rises; above B_max it bends down.  Both are a status, at once (no integration).
+    law = JopLaw()
+    t = math.tan(math.radians(22.6))
+    Bm = ch.builtin_B_max(H, t, law.params)
+    B = _ulps(Bm, k)
+    c0 = -2.0 * builtin_J(H, law.params) / H**2 * (B - ch.builtin_B_star(H, t, law.params))
+    st, kind, *vals, nfev = ch.builtin_trace_line(t, B, H, c0, law.params, 1e-10, 0.5)
+    assert st == ch.DOES_NOT_RISE and kind == -1
+    assert all(math.isnan(x) for x in vals) and nfev == 0
+
+
+def test_B_one_ulp_below_B_max_rises_far_out():
+    # left of the cross (B_max < B*), one ulp below B_max the line still rises, after the
+    # longest horizontal run: X_t ~ c log(1/δ) (test_B_close_to_B_max) exceeds the one at
+    # δ = 1e-8, and the step size does not collapse near the saddle
+    law = JopLaw()
+    t = math.tan(math.radians(22.6))
+    H = 1000.0
+    Bm = ch.builtin_B_max(H, t, law.params)
+    Bs = ch.builtin_B_star(H, t, law.params)
+    D = -2.0 * builtin_J(H, law.params)
+    xs = []
+    for B in (_ulps(Bm, -1), Bm - 1e-8):
+        st, kind, xi, eta, ell, area, nfev = ch.builtin_trace_line(
+            t, B, H, D / H**2 * (B - Bs), law.params, 1e-10, 0.5)
+        assert st == ch.OK and kind in (ch.TANGENT_PHASE1, ch.TANGENT_PHASE2)
+        assert nfev < 20_000
+        xs.append(xi)
+    # log(1e-8 / 1 ulp) ~ 18: some 18 c/H = 70 further out, c ~ 4e3
+    assert 40 < xs[0] - xs[1] < 110
+
+
 def test_printed_B_star_does_not_reach_surface():
     # docs/paper-notes.md §3: the printed Eq. 28 (no factor I) gives a different B; the line then
     # meets a wall tangentially below the surface (F(0) < 0) instead of reaching it
@@ -130,8 +185,15 @@ def test_printed_B_star_does_not_reach_surface():
     assert abs(float(B_printed) - B_ours) > 0.1
     D = -2.0 * builtin_J(H, law.params)
     c0 = D / H**2 * (float(B_printed) - B_ours)
-    st, kind, *_ = ch.builtin_trace_line(t, float(B_printed), H, c0, law.params, 1e-10, 0.5)
-    assert not (st == ch.OK and kind == ch.REACHED_SURFACE)
+    assert c0 < 0  # F(0) < 0
+    st, kind, xi, eta, *_ = ch.builtin_trace_line(t, float(B_printed), H, c0, law.params,
+                                                  1e-10, 0.5)
+    assert st == ch.OK and kind in (ch.TANGENT_PHASE1, ch.TANGENT_PHASE2)
+    # the tangency point, against the 30-digit quadrature of Eqs. 26-27 for this B
+    X_t, Y_t = (float(x) for x in hpl.tangency(H, t, float(B_printed), hp.MpJop()))
+    assert 0 < Y_t < H
+    assert xi * H == pytest.approx(X_t, rel=100 * 1e-10)
+    assert eta * H == pytest.approx(Y_t, rel=100 * 1e-10)
 
 
 def test_dalpha_ds_vanishes_at_B_max():
@@ -209,23 +271,37 @@ def test_linear_law_closed_form_H_star():
     assert r.surface_slope == -math.inf
 
 
-def test_flux_exact_vs_paper():
-    # q is the integral of w over the Bagnold zone; q_paper is Eq. 39 from the same scalars
+@pytest.mark.parametrize("theta", [22.6, 28.0, 32.5])
+def test_flux_exact_vs_paper(theta):
+    # q, the integral of w over the Bagnold zone (docs/paper-notes.md §6), against two
+    # independent computations: a direct 2-D quadrature of w(x, y) over the cross-section
+    # (flux_2d: dblquad on the scipy reference's line, ~1e-10 from the 30-digit q), and the
+    # 30-digit ratio q / q_paper = 2 A_s / (X_s H* L_θ) of highprec (1.4527425424 at 22.6°:
+    # Eq. 39 underestimates the flux by some 30 %)
     from granflow_fast.reference import bagnold as refb
 
-    r = api.solve_channel(22.6, wall="no-slip")
-    C = r.law.I_ref / r.diameter * math.sqrt(r.g * math.cos(math.radians(22.6)) / r.H_star)
-    assert r.q_paper == pytest.approx(C * r.L_theta * r.h_bagnold**2.5 / 7, rel=1e-14)
-    res = refb.solve_noslip(22.6)
-    assert r.q == pytest.approx(refb.flux_2d(res), rel=1e-5)
-    assert r.q / r.q_paper == pytest.approx(1.4527425, rel=1e-6)
+    r = api.solve_channel(theta, wall="no-slip")
+    ref = hp.noslip(theta)
+    assert r.q == pytest.approx(refb.flux_2d(refb.solve_noslip(theta)), rel=1e-8 + 1e-9)
+    assert r.q / r.q_paper == pytest.approx(float(ref["q_ratio"]), rel=1e-8)
 
 
-def test_profile_is_eq37():
-    r = api.solve_channel(25.0, wall="no-slip")
-    assert r.profile_w[0] == pytest.approx(r.v_max, rel=1e-14)
-    assert r.profile_w[-1] == pytest.approx(0.0, abs=1e-15)
-    assert r.profile_h[-1] == pytest.approx(r.h_bagnold)
+@pytest.mark.parametrize("theta", [21.0, 25.0, 32.6])
+def test_profile_is_eq37(theta):
+    # w(0, h) = (2/3) C (h_B^{3/2} - h^{3/2}) at every point of the axis profile (Eq. 37),
+    # with C and h_B of the 30-digit computation.  Bound: the claimed 1e-8 of V_max, plus
+    # the slope |dw/dh| <= (3/2) V_max / h_B times the claimed 1e-8 h_B of the depths
+    r = api.solve_channel(theta, wall="no-slip")
+    ref = hp.noslip(theta)
+    h = r.profile_h
+    assert h[0] == 0.0 and h.size == api.N_PROFILE and np.all(np.diff(h) > 0)
+    assert rel_err(h[-1], ref["h_bagnold"]) < 1e-8
+    with mp.workdps(30):
+        w_ref = [float(2 * ref["C"] / 3 * (ref["h_bagnold"] ** mp.mpf(1.5) - mp.mpf(x) ** mp.mpf(1.5)))
+                 for x in h]
+    v_max = float(ref["v_max"])
+    assert np.max(np.abs(r.profile_w - w_ref)) < 2.5e-8 * v_max
+    assert r.profile_w[-1] == 0.0
 
 
 @pytest.mark.parametrize(

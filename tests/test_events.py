@@ -296,3 +296,109 @@ def test_screen_does_not_clear_nan_or_zero():
     assert not _dopri._screen_clear(0.0, 1.0, 1.0)
     assert not _dopri._screen_clear(1.0, -1.0, 1.0)
     assert _dopri._screen_clear(-5.0, -5.1, -5.2)
+
+
+# Edge cases: opposite directions in one step, a root at t_end, NaN events, backward steps.
+
+@njit(cache=True)
+def ends(t, y):
+    """Zero at t = 0 and t = 10: the ends of the span, in either direction."""
+    return t * (t - 10.0)
+
+
+@njit(cache=True)
+def nan_mid(t, y):
+    """NaN on (3, 4) (an event undefined in mid-solve); roots at 2 and 6, and a sign change
+    (the root 3.5) hidden inside the NaN gap."""
+    if 3.0 < t < 4.0:
+        return math.nan
+    return (t - 2.0) * (t - 3.5) * (t - 6.0)
+
+
+EDGE_EVENTS = (P.two_roots, ends, nan_mid)
+
+
+def edge(t_span=(0.0, 10.0), one_step=True, **kwargs):
+    # y' = 1: with first_step = the span, the whole span is one step
+    h = abs(t_span[1] - t_span[0])
+    kw = dict(first_step=h) if one_step else dict(max_step=0.3)
+    return solve_ivp(P.constant, t_span, [0.0], events=EDGE_EVENTS, **kw, **kwargs)
+
+
+def scipy_edge(t_span, event, max_step=np.inf):
+    ev = lambda t, y: event(t, y)  # noqa: E731
+    for name in ("terminal", "direction"):
+        if hasattr(event, name):
+            setattr(ev, name, getattr(event, name))
+    return scipy_solve_ivp(lambda t, y: np.ones(1), t_span, np.zeros(1), events=ev,
+                           max_step=max_step, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("direction, root", [(1, 5.1), (-1, 4.9)])
+def test_opposite_directions_in_one_step_under_a_filter(attrs, direction, root):
+    # (t - 4.9)(t - 5.1) falls through 0 at 4.9 and rises at 5.1, both inside the one step
+    attrs(P.two_roots, direction=direction)
+    res = edge()
+    assert res.n_steps == 1
+    np.testing.assert_allclose(res.t_events[0], [root], rtol=0, atol=4 * EPS * 10)
+    np.testing.assert_allclose(res.y_events[0][:, 0], [root], atol=1e-13)
+    # terminal: the root of the other direction, earlier in the step, does not stop it
+    attrs(P.two_roots, terminal=True)
+    res = edge()
+    assert res.status == 1 and res.t[-1] == res.t_events[0][-1]
+    np.testing.assert_allclose(res.t[-1], root, rtol=0, atol=4 * EPS * 10)
+
+
+@pytest.mark.parametrize("t_span", [(0.0, 10.0), (10.0, 0.0)], ids=["forward", "backward"])
+@pytest.mark.parametrize("one_step", [True, False])
+@pytest.mark.parametrize("terminal", [False, True])
+def test_root_exactly_at_t_end(attrs, t_span, one_step, terminal):
+    # the zero at t0 is not an event (test_event_zero_at_t0_is_not_reported), the one at
+    # t_end is: once, at t_end exactly, as scipy reports it (with status 1 if terminal)
+    attrs(ends, terminal=terminal)
+    res = edge(t_span, one_step)
+    t_end = t_span[1]
+    np.testing.assert_array_equal(res.t_events[1], [t_end])
+    np.testing.assert_allclose(res.y_events[1][:, 0], [t_end - t_span[0]], atol=1e-13)
+    assert res.t[-1] == t_end and res.success
+    # scipy also reports the zero at t0 (and would stop there if terminal): its event is the
+    # root at t_end alone
+    at_end = lambda t, y: t - t_end  # noqa: E731
+    at_end.terminal = terminal
+    ref = scipy_edge(t_span, at_end)
+    np.testing.assert_array_equal(ref.t_events[0], [t_end])
+    assert res.status == ref.status == (1 if terminal else 0)
+
+
+@pytest.mark.parametrize("t_span", [(0.0, 10.0), (10.0, 0.0)], ids=["forward", "backward"])
+@pytest.mark.parametrize("one_step", [True, False])
+def test_event_nan_in_mid_solve(t_span, one_step):
+    # the roots where the event is defined are found, to the last bits; none is reported
+    # where it is NaN (the sign change hidden in the gap cannot be located); the solve
+    # itself is not affected
+    res = edge(t_span, one_step)
+    want = [2.0, 6.0] if t_span[1] > t_span[0] else [6.0, 2.0]
+    np.testing.assert_allclose(res.t_events[2], want, rtol=0, atol=8 * EPS * 10)
+    assert res.status == 0 and res.t[-1] == t_span[1]
+    np.testing.assert_allclose(res.y[0], res.t - t_span[0], atol=1e-13)
+    # scipy (many steps): the same roots
+    ref = scipy_edge(t_span, nan_mid, max_step=0.3)
+    np.testing.assert_allclose(res.t_events[2], ref.t_events[0], atol=1e-9)
+
+
+@pytest.mark.parametrize("direction, roots", [(0, [5.1, 4.9]), (1, [4.9]), (-1, [5.1])])
+def test_several_roots_in_one_backward_step(attrs, direction, roots):
+    # backward from 10 to 0 in one step: the roots in the order they are met (decreasing
+    # t); direction is the sign change in the direction of integration, as in scipy
+    # (falling at 5.1, rising at 4.9 when t decreases)
+    attrs(P.two_roots, direction=direction)
+    res = edge((10.0, 0.0))
+    assert res.n_steps == 1
+    np.testing.assert_allclose(res.t_events[0], roots, rtol=0, atol=4 * EPS * 10)
+    np.testing.assert_allclose(res.y_events[0][:, 0], np.array(roots) - 10.0, atol=1e-13)
+    ref = scipy_edge((10.0, 0.0), P.two_roots, max_step=0.3)
+    np.testing.assert_allclose(ref.t_events[0], roots, atol=1e-9)
+    attrs(P.two_roots, terminal=True)
+    res = edge((10.0, 0.0))
+    assert res.status == 1 and len(res.t_events[0]) == 1
+    np.testing.assert_allclose(res.t[-1], roots[0], rtol=0, atol=4 * EPS * 10)

@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 
+import highprec as hp
 import numpy as np
 import pytest
 
@@ -137,19 +138,34 @@ def test_fig07_flux_grows_with_slope_rough_wall_no_slip_turns_back(data):
     assert np.all(np.diff(q[: i + 1]) > 0) and np.all(np.diff(q[i:]) < 0)
     # the rough wall carries more than the no-slip wall at every slope
     assert np.all(ro["q_star"] > np.interp(ro["tan_theta"], ns["tan_theta"], q))
-    # Eq. 39 (strip approximation) is below the exact flux (docs/paper-notes.md §6)
+    # Eq. 39 (strip approximation) is below the exact flux (docs/paper-notes.md §6): the ratio
+    # q / q_paper, against the 30-digit one at three slopes (the ends of the sweep, within
+    # 1e-6 of μs and μ2, cost the quadrature minutes), to the claimed no-slip 1e-8
     r = q / ns["q_paper_star"]
-    assert np.all((r > 1.3) & (r < 1.6))
+    assert np.all(r > 1.0)
+    n = q.size
+    for k in sorted({n // 4, i, 3 * n // 4}):
+        theta = math.degrees(math.atan(ns["tan_theta"][k]))
+        assert r[k] == pytest.approx(float(hp.noslip(theta)["q_ratio"]), rel=1e-8)
 
 
 def test_fig07_flux_scaling(data):
+    # the curves are q* = q / (a sqrt(g a)) and V* = V_max / sqrt(g a) of solve_channel at the
+    # sweep's slopes and tolerances: equal to the last bit at three of its nodes (between
+    # the nodes the curve is a drawing)
     d = data["fig07"]
     assert d["grain_factor"] == pytest.approx(100 ** 1.5)
-    r = api.solve_channel(22.6, profiles=False)
-    q_star = r.q / (0.05 * math.sqrt(9.81 * 0.05))
-    t = math.tan(math.radians(22.6))
-    assert np.interp(t, d["rough"]["tan_theta"], np.log(d["rough"]["q_star"])) == pytest.approx(
-        math.log(q_star), abs=0.3)  # a coarse (quick) sweep, interpolated in log q
+    a, g = 0.05, 9.81
+    tans = figures.slopes(MU_S + figures.ROUGH_END_GAP, MU_2 - figures.ROUGH_END_GAP,
+                          figures.N_ROUGH_QUICK)
+    ro = d["rough"]
+    assert not ro["failed"] and ro["tan_theta"].size == tans.size
+    for k in (0, tans.size // 2, tans.size - 1):
+        theta = math.degrees(math.atan(tans[k]))
+        r = api.solve_channel(theta, rtol=ro["rtol"][k], profiles=False)
+        assert ro["tan_theta"][k] == r.tan_theta
+        assert ro["q_star"][k] == r.q / (a * math.sqrt(g * a))
+        assert ro["v_star"][k] == r.v_max / math.sqrt(g * a)
 
 
 def test_fig08_vmax_grows_with_slope(data):

@@ -9,6 +9,7 @@ import math
 
 import highprec as hp
 import highprec_lines as hpl
+import mpmath as mp
 import numpy as np
 import pytest
 
@@ -86,14 +87,35 @@ def test_limit_line_at_v_zero():
     assert abs(res[2] - res[0]) > abs(res[1] - res[0])
 
 
-def test_c0_is_cancellation_free():
-    # c0 = F(0)/H = 2 Jn(I_H) δ equals μ(I_H) - tanθ - 2 β Jn(I_H) for β = β* - δ
-    v = 0.1
+@pytest.mark.parametrize("delta", [1e-12, 1e-14])
+def test_c0_is_cancellation_free(delta):
+    # Just below the Bagnold zone the tangency depth is the root of F/H = c0 + η tanθ +
+    # 2βη^{3/2}Jn(I) (the phase-2 event, located on u = sqrt(η) to a few ulps), so it is as
+    # accurate as c0 = F(0)/H.  xi_t forms c0 = 2 Jn(I_H) δ; the printed form
+    # μ(I_H) - tanθ - 2βJn(I_H) cancels its O(0.1) terms down to δ and carries an error
+    # ~eps/δ relative.  Compare the kernel's η_t with the 40-digit root of Eq. 26 for the
+    # line β = β*(v) - δ, with β* formed in mpmath.
+    H = 65.76456233894375
+    v = 1 / math.sqrt(H)
+    st, out = _xi_t(delta, v, 1e-10)
+    assert st == ch.OK
+    with mp.workdps(40):
+        law = hp.MpJop()
+        Hm = 1 / mp.mpf(v) ** 2
+        t = mp.mpf(T22)
+        B = hp.B_star(Hm, t, law) - mp.mpf(delta) / mp.mpf(v)
+        Y_t = mp.findroot(lambda Y: hpl._F(Y, Hm, t, B, law), (mp.mpf(0), 100 * delta * Hm),
+                          solver="anderson")
+        eta_ref = float(Y_t / Hm)
+    assert 0 < eta_ref < 10 * delta  # the tangency is at the free surface
+    # measured: within 1.3e-10 for δ = 1e-10 ... 1e-15
+    assert out[1] == pytest.approx(eta_ref, rel=1e-9)
+    # the printed form of c0, in double precision, is off by far more (measured 7e-6 at
+    # δ = 1e-12, 2e-4 at 1e-14)
     bs = ch.builtin_beta_star(v, T22, P)
     Jn = builtin_Jn_I(0.28 * v, P)
-    for delta in (1e-3, 0.1):
-        direct = float(LAW.mu_of_I(0.28 * v)) - T22 - 2 * (bs - delta) * Jn
-        assert 2 * Jn * delta == pytest.approx(direct, rel=1e-9)
+    direct = float(LAW.mu_of_I(0.28 * v)) - T22 - 2 * (bs - delta) * Jn
+    assert abs(direct / (2 * Jn * delta) - 1) > 1e-7
 
 
 @pytest.mark.parametrize("theta", [20.85, 22.6, 28.0, 32.6])
@@ -131,13 +153,21 @@ def test_profiles_are_consistent():
 
 
 def test_axis_profile_obeys_eq29():
-    # dw/dh = φ(h) = -C0 sqrt(h) e^ψ and in the Bagnold zone e^ψ = 1/sqrt(H*) (Eq. 32)
+    # dw/dh = φ(h) = -C0 sqrt(h) e^ψ and in the Bagnold zone e^ψ = 1/sqrt(H*) (Eq. 32), with
+    # H* of the 30-digit computation.  The divided difference of the profile over [h-, h+]
+    # is then exactly -C0 e^ψ (2/3)(h+^{3/2} - h-^{3/2})/(h+ - h-) (no O(Δh²) truncation):
+    # what remains is rounding, ~eps |w| / |Δw| ~ 1e-14, and H* (1e-15), so 1e-10.
     r = api.solve_channel(25.0)
     C0 = 0.28 / r.diameter * math.sqrt(r.g * math.cos(math.radians(25.0)))
+    v_star = float(1 / mp.sqrt(hp.noslip(25.0)["H_star"]))
     h, w = r.profile_h, r.profile_w
-    k = np.searchsorted(h, 0.5 * r.h_bagnold)
-    dw = (w[k + 1] - w[k - 1]) / (h[k + 1] - h[k - 1])
-    assert dw == pytest.approx(-C0 * math.sqrt(h[k]) / math.sqrt(r.H_star), rel=1e-3)
+    inside = np.nonzero((h > 0.1 * r.h_bagnold) & (h < 0.9 * r.h_bagnold))[0]
+    assert inside.size > 20
+    for k in inside:
+        hm, hp_ = h[k - 1], h[k + 1]
+        dw = (w[k + 1] - w[k - 1]) / (hp_ - hm)
+        want = -C0 * v_star * 2 / 3 * (hp_**1.5 - hm**1.5) / (hp_ - hm)
+        assert dw == pytest.approx(want, rel=1e-10)
 
 
 @pytest.mark.parametrize("theta", [15.0, 33.0])

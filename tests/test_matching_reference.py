@@ -9,7 +9,8 @@ as an ODE (tangency points by root finding and quadrature of the first integral,
 * quad_matching: its lines against the 30-digit ``highprec_lines.tangency`` and
   ``highprec``'s Bagnold line, and its self-convergence (``n_sub`` = 2 vs 4);
 * the reference against quad_matching (lines, and the four scalars at rtol = 1e-7);
-* the paper's statements on the solution (end of Sect. 4.2.2, Fig. 10) and the limits.
+* the paper's statements on the solution (end of Sect. 4.2.2, Fig. 10), on the quadrature
+  solution and on the package's own (``solve_channel``).
 
 Results are memoised at module level (and in quad_matching), so each (θ, setting) is
 computed once per session; total ~60–90 s, dominated by the two marches per slope.
@@ -24,6 +25,7 @@ import numpy as np
 import pytest
 import quad_matching as qm
 
+from granflow_fast import api
 from granflow_fast.reference import bagnold as rb
 from granflow_fast.reference import matching as rm
 from granflow_fast.reference.laws import Generic, Jop, Linear
@@ -113,7 +115,7 @@ def test_quad_self_convergence():
         assert abs(coarse[k] / fine[k] - 1) < TOL_QUAD, k
         # the bound |S_R - S_2m| is below the target
         assert fine["err"][k] < TOL_QUAD * abs(fine[k]), k
-    assert fine["h_bagnold"] == coarse["h_bagnold"]
+    # (h_bagnold is highprec's in both runs: test_quad_bagnold_line_vs_highprec)
 
 
 @pytest.mark.parametrize("theta", THETAS)
@@ -196,16 +198,29 @@ def test_reference_outside_range(theta):
 
 
 # ------------------------------------------------------------ the solution
+# The paper's statements, on the quadrature solution and on the package's (solve_channel at
+# its defaults, which test_matching_vs_quadrature.py holds to the quadrature).
+
+_PKG = {}
+
+
+def package(theta_deg):
+    if theta_deg not in _PKG:
+        _PKG[theta_deg] = api.solve_channel(theta_deg)
+        assert _PKG[theta_deg].status == "ok"
+    return _PKG[theta_deg]
+
 
 @pytest.mark.parametrize("theta", THETAS)
 def test_h_max_exceeds_constant_friction_dead_zone(theta):
     # end of Sect. 4.2.2: "the depth of the flow h_max is greater than the depth of the
     # flow zone obtained in the constant friction case Λa" (Eq. 14, R = tan θ/μs)
-    q = qm.rough(theta)
+    q, r = qm.rough(theta), package(theta)
     a = 0.05
     Lam = float(hp.Lambda(mp.mpf(tan_deg(theta)) / mp.mpf("0.38")))
-    assert q["h_max"] > Lam * a
-    assert q["h_max"] > q["h_bagnold"]
+    for s in (q, r.to_dict()):
+        assert s["h_max"] > Lam * a
+        assert s["h_max"] > s["h_bagnold"]
 
 
 @pytest.mark.parametrize("theta", THETAS)
@@ -222,28 +237,45 @@ def test_psi_decreases_to_minus_infinity(theta):
     assert abs(slope[0]) < 0.01 * abs(slope).max()
     r = ref(theta)
     assert np.all(np.diff(r.psi) < 0.0) and r.psi[-1] == -np.inf
+    # the package: ψ = ψ* over the Bagnold zone (Eq. 32), then down to -∞ at h_max
+    p = package(theta)
+    h, psi = p.profile_h, p.profile_psi
+    bag = h < p.h_bagnold
+    assert np.all(psi[bag] == psi[0])
+    assert psi[0] == pytest.approx(-0.5 * math.log(q["H_star"]), rel=1e-12)
+    assert np.all(np.diff(psi[~bag]) < 0.0) and psi[-1] == -np.inf and h[-1] == p.h_max
 
 
 @pytest.mark.parametrize("theta", THETAS)
 def test_fig10_wall_slip_profile(theta):
     # Fig. 10: the wall slip velocity decreases with depth, from w(±a, 0) = w(0, h_B) at the
     # surface (the circle) to 0 at the tangency depth of the line from (0, h_max)
-    q = qm.rough(theta)
+    q, p = qm.rough(theta), package(theta)
     y, w = q["y_wall"], q["w_axis"]
     # (w is the fine run; w_wall_surface is extrapolated)
     assert y[0] == 0.0 and w[0] == pytest.approx(q["w_wall_surface"], rel=TOL_QUAD)
     assert np.all(np.diff(y) > 0.0) and np.all(np.diff(w) < 0.0)
     assert w[-1] == 0.0
     assert 0.0 < y[-1] < q["h_max"]
-    # centre-line velocity: V_max at the surface, then the Bagnold profile to h_B (Eq. 37)
+    y, w = p.wall_y, p.wall_w
+    assert y[0] == 0.0 and w[0] == pytest.approx(p.w_wall_surface, rel=1e-12)
+    assert np.all(np.diff(y) > 0.0) and np.all(np.diff(w) < 0.0) and w[-1] == 0.0
+    assert 0.0 < y[-1] < p.h_max
+    # centre-line velocity above h_B: the wall slip plus the Bagnold profile (Eq. 37), with
+    # C and h_B of the 30-digit no-slip computation; within the claimed 1e-6 of V_max
     ns = hp.noslip(theta)
-    assert q["v_max"] - q["w_wall_surface"] == pytest.approx(float(ns["v_max"]), rel=1e-12)
+    bag = p.profile_h < p.h_bagnold
+    with mp.workdps(30):
+        w37 = [float(2 * ns["C"] / 3 * (ns["h_bagnold"] ** mp.mpf(1.5) - mp.mpf(x) ** mp.mpf(1.5)))
+               for x in p.profile_h[bag]]
+    assert bag.sum() > 10
+    assert np.max(np.abs(p.profile_w[bag] - p.w_wall_surface - w37)) < 1e-6 * p.v_max
 
 
 @pytest.mark.parametrize("theta", THETAS)
 def test_slip_adds_flux(theta):
     # with slip, the Bagnold zone moves faster and the matching zone flows too
-    q = qm.rough(theta)
     ns = hp.noslip(theta)
-    assert q["q"] > float(ns["q"])
-    assert q["v_max"] > float(ns["v_max"])
+    for s in (qm.rough(theta), package(theta).to_dict()):
+        assert s["q"] > float(ns["q"])
+        assert s["v_max"] > float(ns["v_max"])

@@ -152,12 +152,16 @@ def test_field_is_tangent_to_the_rough_wall_solution(field):
     """Along ψ(ln h/a) of solve_channel, dψ/d ln h equals the field (the matching ODE)."""
     z, psi = field["solution_z"], field["solution_psi"]
     zb, zmax = field["z_bagnold"], field["z_max"]
-    slope = np.gradient(psi, z)
     idx = [k for k in np.nonzero((z > zb + 0.2) & (z < zmax - 0.2))[0][::6]][:6]
     assert len(idx) >= 3
     for k in idx:
+        # the solution's slope from a quartic through 7 samples (8 per march step; central
+        # differences would leave 1.5e-4 of truncation): measured within 8e-7 of the field,
+        # the march's own tolerance (rtol 1e-7) amplified by the differentiation
+        near = slice(k - 3, k + 4)
+        slope = np.polyfit(z[near] - z[k], psi[near], 4)[-2]
         m = pm.matching_field(22.6, z=[z[k]], psi=[psi[k]], solution=False, rtol=1e-10)
-        assert m["dpsi_dlnh"][0, 0] == pytest.approx(slope[k], rel=2e-2, abs=2e-3)
+        assert m["dpsi_dlnh"][0, 0] == pytest.approx(slope, rel=1e-5)
     # the matching starts from the fixed point: dψ/d ln h -> 0 as h -> h_B+ at ψ = ψ*,
     # while above h_B (the Bagnold zone) the lines reach the surface: no wall tangency
     near = pm.matching_field(22.6, z=[zb + 1e-4, zb + 1e-3], psi=[field["psi_star"]],

@@ -241,11 +241,15 @@ def test_surface_slope_of_the_traced_line():
 def test_q_ratio_against_2d_quadrature(theta_deg):
     # q from the self-similar iso-lines, q = q_paper * 2 A_s / (X_s H* L_θ),
     # against a direct dblquad of w(x, y) over the half cross-section.
+    # Measured at rtol 1e-10: the dblquad within 1e-10 of the 30-digit q, the reference's own
+    # q within 9e-11; the bound is the reference's claimed RTOL_VS_MP plus flux_2d's 1e-9.
     r = ref(theta_deg)
-    assert rel(flux_2d(r), r.q) < 1e-5
-    assert rel(r.q / r.q_paper, 2 * r.A_s / (r.X_s * r.H_star * r.L_theta)) < 1e-14
-    # Eq. 39 (with Eq. 38) underestimates the flux by some 40 %.
-    assert 1.4 < r.q_ratio < 1.5
+    m = noslip(theta_deg)
+    assert rel(flux_2d(r), m["q"]) < RTOL_VS_MP + 1e-9
+    assert rel(r.q, m["q"]) < RTOL_VS_MP
+    # Eq. 39 (with Eq. 38) underestimates the flux: q / q_paper = 1.42 ... 1.45, 30 digits
+    assert rel(r.q_ratio, m["q_ratio"]) < RTOL_VS_MP
+    assert rel(r.q / r.q_paper, m["q_ratio"]) < RTOL_VS_MP
 
 
 def test_L_theta_range_over_slopes():

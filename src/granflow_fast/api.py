@@ -215,7 +215,7 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
                ch.TRACE_FAILED: "the trace of the Bagnold iso-velocity line failed"}.get(
                    st, f"kernel status {st}")
         return res.ChannelResult(
-            status=status, message=msg, H_star=H, psi_star=nan, B_max_at_H_star=nan,
+            status=status, message=msg, H_star=nan, psi_star=nan, B_max_at_H_star=nan,
             h_bagnold=nan, h_bagnold_over_a=nan, L_theta=nan, surface_slope=nan, v_max=nan,
             q=nan, q_paper=nan, nfev=int(nfev), **common)
     L_theta = ell / xi_s
@@ -224,7 +224,7 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     if not ell >= chord * (1.0 - 1e3 * rtol_ns):
         return res.ChannelResult(
             status=res.FAILED, message=f"invariant violated: arc {ell!r} < chord {chord!r}",
-            H_star=H, psi_star=nan, B_max_at_H_star=Bm, h_bagnold=nan, h_bagnold_over_a=nan,
+            H_star=nan, psi_star=nan, B_max_at_H_star=nan, h_bagnold=nan, h_bagnold_over_a=nan,
             L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=int(nfev),
             **common)
     h_b, hb_over_a, L_theta, v_max, q, q_paper = noslip_scalars(

@@ -105,17 +105,14 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     rtol_ns = rtol * 1e-2 if rough else rtol
     st, H, Bm, xi_s, ell, area, nfev = _call_noslip(addr_noslip, (tan_theta, p, rtol_ns))
     io[I_NFEV] = nfev
-    if st != ch.OK:
+    if st != ch.OK:  # no partial numbers: the float columns stay NaN
         io[I_STATUS] = ST_NO_STEADY_FLOW if st == ch.NO_STEADY_FLOW else ST_FAILED
         io[I_KSTATUS] = st
-        fo[F_H] = H
         return
     chord = math.hypot(xi_s, 1.0)
     if not ell >= chord * (1.0 - 1e3 * rtol_ns):
         io[I_STATUS] = ST_FAILED
         io[I_KSTATUS] = INVARIANT_VIOLATED
-        fo[F_H] = H
-        fo[F_BM] = Bm
         return
     h_b, hb_over_a, L_theta, v_max, q, q_paper = noslip_scalars(
         theta_deg, H, xi_s, ell, area, I0, a, d, g)
