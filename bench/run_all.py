@@ -28,6 +28,7 @@ SCRIPTS = [
     ("bench_rough.py", "rough.md"),
     ("bench_phasemap.py", "phasemap.md"),
     ("bench_sweep.py", "sweep.md"),
+    ("bench_failures.py", "failures.md"),
 ]
 
 

@@ -1,6 +1,5 @@
 """solve_ivp's interface: validation, failure statuses, result object."""
 
-import time
 import warnings
 
 import numpy as np
@@ -23,11 +22,11 @@ def gauss(**kwargs):
 
 def test_nan_rhs_stops_with_non_finite():
     # NaN beyond t = 0.5: the steps approach 0.5, then the status says why
-    # they stopped.
+    # they stopped -- at no more cost than scipy's RK45, which rejects its way
+    # to the same point (the time: bench/bench_failures.py).
     res = solve_ivp(P.nan_beyond, (0.0, 1.0), [1.0], args=(0.5,))
-    start = time.perf_counter()
-    res = solve_ivp(P.nan_beyond, (0.0, 1.0), [1.0], args=(0.5,))
-    assert time.perf_counter() - start < 1.0
+    ref = scipy_solve_ivp(P.nan_beyond.py_func, (0.0, 1.0), [1.0], args=(0.5,))
+    assert ref.status == -1 and res.nfev <= ref.nfev
     assert res.code == _dopri.NON_FINITE == -3
     assert res.status == -1 and not res.success
     assert "non-finite" in res.message and res.message == MESSAGES[-3]
@@ -114,11 +113,10 @@ def test_rtol_floor_warns_like_scipy():
 
 
 def test_solver_is_memoised():
+    # the same compiled solver serves the next call (its cost: bench/bench_failures.py)
     gauss()
     solver = ivp._SOLVERS[(P.gauss, ())]
-    start = time.perf_counter()
-    gauss()
-    assert time.perf_counter() - start < 0.5
+    gauss(t_span=(0.0, 2.0), y0=[3.0, 4.0])
     assert ivp._SOLVERS[(P.gauss, ())] is solver
 
 
