@@ -228,6 +228,7 @@ def _hp_tangency(H, t, B):
     return _TANGENCY_REF[key]
 
 
+@pytest.mark.slow  # mpmath line tangencies
 @pytest.mark.parametrize("delta", [1e-2, 1e-4, 1e-6, 1e-8])
 @pytest.mark.parametrize("rtol", [1e-6, 1e-8, 1e-10, 1e-12])
 def test_B_close_to_B_max(delta, rtol):
@@ -336,6 +337,7 @@ def _jop_dmu(I, p):
     return (p[1] - p[0]) * p[2] / (p[2] + I) ** 2
 
 
+@pytest.mark.slow  # a custom law's kernels compile in every process (~40 s)
 def test_custom_law_generic_path_matches_builtin():
     # the same Jop law through the generic path (user functions, Jn by Gauss-Kronrod quadrature)
     custom = CustomLaw(_jop_mu, _jop_dmu, params=(0.38, 0.64, 0.28), I_ref=0.28, mu_inf=0.64)

@@ -10,12 +10,16 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
 from numba import njit
 from numba.core.caching import NullCache
 
 import _problems as P
 from granflow_fast.integrate import make_solver
 from granflow_fast.integrate._closure_cache import ClosureCache
+
+#: fresh processes that compile the integrator, and solvers compiled here: the slow lane
+pytestmark = pytest.mark.slow
 
 USER_MODULE = """
 import math

@@ -21,6 +21,9 @@ PAPER_FIGS = ["fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fi
 MIN_PNG_BYTES = 20_000
 MU_S, MU_2 = 0.38, 0.64
 
+#: make_all runs every figure (minutes): the slow lane
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def made(tmp_path_factory):

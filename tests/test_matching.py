@@ -36,6 +36,7 @@ def _xi_t(delta, v, rtol):
     return st, (xi, eta, area, nfev)
 
 
+@pytest.mark.slow  # mpmath line tangencies
 @pytest.mark.parametrize("delta", [1e-2, 1e-4, 1e-6, 1e-8])
 @pytest.mark.parametrize("rtol", [1e-6, 1e-9, 1e-12])
 def test_just_below_the_bagnold_zone(delta, rtol):
@@ -59,6 +60,7 @@ def test_tangency_depth_vanishes_linearly_at_the_surface():
     assert etas[0] / etas[1] == pytest.approx(10.0, rel=2e-3)
 
 
+@pytest.mark.slow  # mpmath line tangencies
 @pytest.mark.parametrize("H", [1e4, 1e8, 1e12])
 def test_deep_lines_are_finite_in_beta_v(H):
     # h -> h_max: H -> ∞ and B -> -∞ with β = B/sqrt(H) finite.  In (β, v) the trace is the

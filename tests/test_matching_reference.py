@@ -40,6 +40,9 @@ TOL_REF_VS_QUAD = 1e-6
 TOL_QUAD = 1e-8
 LAW = Jop()
 
+#: quadrature marches (minutes): the slow lane
+pytestmark = pytest.mark.slow
+
 _REF = {}
 
 

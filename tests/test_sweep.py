@@ -175,6 +175,7 @@ def test_a_second_writer_is_refused(tmp_path):
 KILL_THETAS = np.linspace(21.5, 31.5, 64).tolist()  # rough wall: ~30 ms a point, 16 chunks
 
 
+@pytest.mark.slow
 def test_kill9_mid_run_then_resume(tmp_path):
     out = tmp_path / "killed"
     gf.sweep(KILL_THETAS[:1], out=tmp_path / "warm", progress=False)  # kernels in the cache
@@ -183,8 +184,12 @@ def test_kill9_mid_run_then_resume(tmp_path):
             "from granflow_fast import sweep\n"
             "sweep(%r, wall='rough', out=%r, threads=1, chunk_size=4, progress=False)\n"
             % (pkg_parent, KILL_THETAS, os.fspath(out)))
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+    # stderr to a file, not a pipe: a pipe can fill up (and block the child) or block the
+    # reader while the child runs
+    err_file = tmp_path / "child_stderr.txt"
+    with open(err_file, "wb") as err:
+        proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
+                                stderr=err)
     manifest = out / "manifest.json"
     deadline = time.monotonic() + 240
     seen = None
@@ -199,10 +204,13 @@ def test_kill9_mid_run_then_resume(tmp_path):
                 break
             time.sleep(0.01)
         else:
-            pytest.fail(f"the sweep did not write a chunk: {proc.stderr.read().decode()[-2000:]}")
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait(timeout=60)
+            pytest.fail("the sweep did not write a chunk: "
+                        + err_file.read_text(errors="replace")[-2000:])
+        proc.send_signal(signal.SIGKILL)  # (Popen knows whether the pid is still its child)
+    finally:  # in every case (a failure above too): no child left running, none unreaped
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
     assert proc.returncode == -signal.SIGKILL
     assert live.n_done >= 4 and not live.complete
     before = {n: os.stat(out / "chunks" / n) for n in os.listdir(out / "chunks")
@@ -227,6 +235,7 @@ def test_kill9_mid_run_then_resume(tmp_path):
 # --------------------------------------------------------------------- Dask
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_equals_local_run(tmp_path, both):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
