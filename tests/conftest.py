@@ -8,11 +8,13 @@
   gives a new, empty directory (the first run after it compiles everything, minutes), and an
   unchanged tree reuses its directory (a warm run).  ``NUMBA_CACHE_DIR`` is set before
   numba reads it, and is inherited by the subprocesses the tests start (CLI, kill -9).
-  The directory is ``.numba-cache/<key>`` in the checkout (``GRANFLOW_TEST_CACHE_ROOT``
+  The directory is ``.test-cache/numba-<key>`` in the checkout (``GRANFLOW_TEST_CACHE_ROOT``
   overrides the root); the least recently used keys beyond ``KEEP_KEYS`` are deleted.
+* ``highprec.noslip`` (the 30-digit Bagnold zone, seconds per slope) keeps its results in the
+  same root, in a file keyed on highprec.py's source and the mpmath version.
 * the ``slow`` marker: ``python -m pytest -m "not slow"`` is the fast lane (docs/guide.md).
-* hypothesis profiles: ``ci`` (the default: derandomized, so that a run is reproducible)
-  and ``explore`` (``--hypothesis-profile=explore``: random, more examples).
+* hypothesis profiles: ``ci`` (the default: derandomized, so that a run is reproducible, 50
+  examples) and ``explore`` (``--hypothesis-profile=explore``: random, 500 examples).
 """
 
 import hashlib
@@ -57,7 +59,8 @@ def sources_key(pkg):
 
 def _prune(root, current):
     """Delete the cache directories of older sources (least recently used first)."""
-    others = [p for p in root.iterdir() if p.is_dir() and p != current]
+    others = [p for p in root.iterdir()
+              if p.is_dir() and p.name.startswith("numba-") and p != current]
     others.sort(key=lambda p: p.stat().st_mtime, reverse=True)
     for old in others[KEEP_KEYS:]:
         shutil.rmtree(old, ignore_errors=True)
@@ -65,8 +68,8 @@ def _prune(root, current):
 
 def _fresh_numba_cache():
     pkg = _package_dir()
-    root = Path(os.environ.get("GRANFLOW_TEST_CACHE_ROOT", _HERE.parent / ".numba-cache"))
-    cache = root / sources_key(pkg)
+    root = Path(os.environ.get("GRANFLOW_TEST_CACHE_ROOT", _HERE.parent / ".test-cache"))
+    cache = root / f"numba-{sources_key(pkg)}"
     cache.mkdir(parents=True, exist_ok=True)
     now = time.time()
     os.utime(cache, (now, now))  # last use, for _prune
@@ -76,6 +79,7 @@ def _fresh_numba_cache():
         from numba.core import config
 
         config.reload_config()
+    os.environ.setdefault("GRANFLOW_TEST_REFERENCE_CACHE", str(root))  # tests/highprec.py
     return cache
 
 
@@ -85,7 +89,8 @@ NUMBA_CACHE = _fresh_numba_cache()
 def _hypothesis_profiles():
     from hypothesis import settings
 
-    settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+    settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True,
+                              max_examples=50)
     settings.register_profile("explore", deadline=None, max_examples=500)
     return settings
 

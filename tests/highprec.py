@@ -27,12 +27,18 @@ and no closed form of the integral J is used.
 * the physical scalars of Eqs. 37, 39 and App. B, and Λ(R) of Eq. 14.
 
 Import from the tests as ``from highprec import ...`` (``tests/conftest.py`` puts
-this folder on ``sys.path``).
+this folder on ``sys.path``).  ``noslip`` results are also kept on disk between sessions when
+``GRANFLOW_TEST_REFERENCE_CACHE`` names a directory (the test suite sets it), in a file keyed
+on this module's source and the mpmath version.
 """
 
 from __future__ import annotations
 
 import bisect
+import hashlib
+import json
+import os
+from pathlib import Path
 
 import mpmath as mp
 
@@ -69,6 +75,62 @@ def _param(x):
 
 # Memo of noslip() results: (theta_deg, law key, a, d, g, dps) -> dict.
 _NOSLIP_CACHE: dict = {}
+
+#: Directory of a memo of noslip() kept on disk across sessions (tests/conftest.py sets it;
+#: unset, nothing is written).  The file is keyed on this module's source and the mpmath
+#: version, so that a value is never read back from another computation.
+DISK_MEMO_ENV = "GRANFLOW_TEST_REFERENCE_CACHE"
+_DISK: dict | None = None
+
+
+def _disk_file():
+    root = os.environ.get(DISK_MEMO_ENV)
+    if not root:
+        return None
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    h.update(mp.__version__.encode())
+    return Path(root) / f"highprec-noslip-{h.hexdigest()[:16]}.json"
+
+
+def _disk_key(key):
+    theta, law_key, a, d, g, dps = key
+    with mp.workdps(PARAM_DPS):
+        law_text = [x if isinstance(x, str) else mp.nstr(x, PARAM_DPS) for x in law_key]
+    return json.dumps([repr(theta), law_text, repr(a), repr(d), repr(g), dps])
+
+
+def _disk_load(key):
+    """A stored noslip() result (mpf values restored to 20 digits beyond DPS), or None."""
+    global _DISK
+    path = _disk_file()
+    if path is None:
+        return None
+    if _DISK is None:
+        try:
+            _DISK = json.loads(path.read_text())
+        except (OSError, ValueError):
+            _DISK = {}
+    entry = _DISK.get(_disk_key(key))
+    if entry is None:
+        return None
+    with mp.workdps(PARAM_DPS):
+        return {k: (v if k == "theta_deg" else mp.mpf(v)) for k, v in entry.items()}
+
+
+def _disk_store(key, res):
+    path = _disk_file()
+    if path is None or _DISK is None:
+        return
+    with mp.workdps(PARAM_DPS):
+        _DISK[_disk_key(key)] = {k: (v if k == "theta_deg" else mp.nstr(v, DPS + 20))
+                                 for k, v in res.items()}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(_DISK, indent=0))
+        os.replace(tmp, path)
+    except OSError:  # a read-only checkout: the session memo still works
+        pass
 
 
 class MpJop:
@@ -352,6 +414,10 @@ def noslip(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, law=None):
     key = (float(theta_deg), law.key, float(half_width), float(diameter), float(g), mp.mp.dps)
     if key in _NOSLIP_CACHE:
         return _NOSLIP_CACHE[key]
+    stored = _disk_load(key)
+    if stored is not None:
+        _NOSLIP_CACHE[key] = stored
+        return stored
     with mp.workdps(max(DPS, mp.mp.dps)):
         t = _tan_deg(theta_deg)
         a, d, gg = mpf(half_width), mpf(diameter), mpf(g)
@@ -386,6 +452,7 @@ def noslip(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, law=None):
             "err": I["err"],
         }
     _NOSLIP_CACHE[key] = res
+    _disk_store(key, res)
     return res
 
 

@@ -83,6 +83,7 @@ def test_solve_outside_range_is_a_status(capsys):
     assert d["status"] == "no_steady_flow"
 
 
+@pytest.mark.slow  # a subprocess that imports matplotlib and draws
 def test_deadzone_plot(tmp_path):
     f = tmp_path / "dz.png"
     code, out, err = run("deadzone", "--R", "1.09", "--plot", str(f))

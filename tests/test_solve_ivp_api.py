@@ -127,7 +127,7 @@ def does_not_compile(t, y):
     return y + "one"
 
 
-@njit
+@njit(cache=True)  # and so the solver around it: warm runs skip its compilation
 def wrong_shape(t, y):
     return np.zeros(y.shape[0] + 1)
 
@@ -206,6 +206,7 @@ def test_fun_must_be_njit():
         solve_ivp(python_function, (0.0, 1.0), [1.0])
 
 
+@pytest.mark.slow  # a failed compilation of the solver costs ~10 s in every process
 def test_fun_that_does_not_compile():
     with pytest.raises(TypeError, match="fun could not be compiled"):
         solve_ivp(does_not_compile, (0.0, 1.0), [1.0])
@@ -216,6 +217,7 @@ def test_fun_with_wrong_output_shape():
         solve_ivp(wrong_shape, (0.0, 1.0), [1.0, 2.0])
 
 
+@pytest.mark.slow  # a failed compilation of the solver costs ~10 s in every process
 def test_bad_events():
     with pytest.raises(TypeError, match="event"):
         gauss(events=[lambda t, y: y[0]])

@@ -62,7 +62,8 @@ def _inner_solve(k):
     return res.y[0, -1]
 
 
-@njit
+# cache=True: the solver built around them is cached too (warm runs skip its compilation)
+@njit(cache=True)
 def decay_nested(t, y, k, depth):
     inner = 0.0
     if depth > 0:
@@ -71,7 +72,7 @@ def decay_nested(t, y, k, depth):
     return -k * y + 0.0 * inner
 
 
-@njit
+@njit(cache=True)
 def half(t, y, k, depth):
     return y[0] - 0.5
 
@@ -89,7 +90,7 @@ def test_nested_call_does_not_corrupt_the_outer_one():
     np.testing.assert_array_equal(nested.y_events[0], plain.y_events[0])
 
 
-@njit
+@njit(cache=True)
 def grows(t, y):
     if t > 0.5:
         return np.zeros(y.shape[0] + 1)

@@ -73,8 +73,10 @@ def _digits(accuracy):
     return max(3, min(15, int(math.floor(-math.log10(accuracy))) + 1))
 
 
-#: Claimed relative accuracy per unit rtol (the tests bound the errors by these multiples:
-#: tests/test_constant_friction.py, test_bagnold.py, test_matching_vs_quadrature.py).
+#: Claimed relative accuracy per unit rtol, printed with the values and as ``rel_accuracy``
+#: in the JSON.  Tested against the independent references: dead zone and no-slip in
+#: tests/test_printed_accuracy.py (the CLI's own output, at the default rtol and three
+#: others), rough wall in tests/test_matching_vs_quadrature.py.
 ACCURACY_PER_RTOL = {"deadzone": 50.0, "no-slip": 100.0, "rough": 10.0}
 
 
