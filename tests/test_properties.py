@@ -50,7 +50,13 @@ def test_random_linear_systems_against_expm(problem):
                     dense_output=True)
     assert res.success and res.t[-1] == T
     ts = np.linspace(0.0, T, 65)
-    flows = expm(ts[:, None, None] * M[None])           # expm(M t) for each t
+    # expm(M t_k) = E^k with E = expm(M T/64): one expm, rounding ~64 eps ||.|| (far below
+    # the tolerances); a stack of 65 expm calls costs seconds per example
+    step = expm(M * (T / 64))
+    flows = [np.eye(M.shape[0])]
+    for _ in range(64):
+        flows.append(step @ flows[-1])
+    flows = np.array(flows)
     exact = flows @ y0                                    # (65, n)
     amplification = np.abs(flows).sum(axis=2).max()      # max_s ||expm(M s)||_inf
     bound = GLOBAL_ERROR_FACTOR * (atol + rtol * np.abs(exact).max()) * amplification
