@@ -229,7 +229,7 @@ def test_outer_failure_is_a_status_with_no_numbers(monkeypatch):
     r = api.solve_channel(22.6)
     assert r.status == "failed"
     assert "did not reach the end of the flow" in r.message
-    for name in ("h_max", "v_max", "q", "w_wall_surface"):
+    for name in ("h_max", "v_max", "q", "w_wall_surface", "h_bagnold", "H_star", "q_paper"):
         assert math.isnan(getattr(r, name))
     assert r.profile_h is None
 

@@ -212,7 +212,7 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
                ch.TRACE_FAILED: "the trace of the Bagnold iso-velocity line failed"}.get(
                    st, f"kernel status {st}")
         return res.ChannelResult(
-            status=status, message=msg, H_star=H, psi_star=nan, B_max_at_H_star=nan,
+            status=status, message=msg, H_star=nan, psi_star=nan, B_max_at_H_star=nan,
             h_bagnold=nan, h_bagnold_over_a=nan, L_theta=nan, surface_slope=nan, v_max=nan,
             q=nan, q_paper=nan, nfev=int(nfev), **common)
     L_theta = ell / xi_s
@@ -221,7 +221,7 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     if not ell >= chord * (1.0 - 1e3 * rtol_ns):
         return res.ChannelResult(
             status=res.FAILED, message=f"invariant violated: arc {ell!r} < chord {chord!r}",
-            H_star=H, psi_star=nan, B_max_at_H_star=Bm, h_bagnold=nan, h_bagnold_over_a=nan,
+            H_star=nan, psi_star=nan, B_max_at_H_star=nan, h_bagnold=nan, h_bagnold_over_a=nan,
             L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=int(nfev),
             **common)
     h_b, hb_over_a, L_theta, v_max, q, q_paper = noslip_scalars(
@@ -394,9 +394,10 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
                 n_fallbacks=int(cn[mz.C_FALLBACK]))
     nan = math.nan
     if st != ch.OK:
+        # no partial numbers: the Bagnold scalars of a failed rough solve are NaN too
         msg = _ROUGH_MESSAGES.get(st, f"kernel status {st}")
         return res.ChannelResult(status=res.FAILED, message=msg, v_max=nan, q=nan, **work,
-                                 **bagnold, **common)
+                                 **{k: nan for k in bagnold}, **common)
     h_b, h_max, w_wall, v_max, q = rough_scalars(
         common["theta_deg"], sc[mz.S_VSTAR], sc[mz.S_ZB], sc[mz.S_AB], sc[mz.S_ZMAX],
         sc[mz.S_WMAX], sc[mz.S_QMAX], law.I_ref, a, d, g)
