@@ -33,7 +33,7 @@ if str(_HERE) not in sys.path:
 #: Cache directories (source versions) kept besides the current one.
 KEEP_KEYS = 3
 #: Modules of the slow lane that are not marked in their own file.
-SLOW_MODULES = {"test_matching_vs_quadrature.py"}
+SLOW_MODULES = set()
 
 
 def _package_dir():
