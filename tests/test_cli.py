@@ -54,6 +54,16 @@ def test_deadzone_theta_mu_readable(capsys):
         ["solve", "--theta", "22.6", "--mu-s", "0.7", "--mu-2", "0.6"],
         ["solve", "--theta", "twenty"],
         ["solve", "--theta", "22.6", "--rtol", "1"],
+        ["solve", "--wall", "coulomb"],
+        ["solve", "--wall", "coulomb", "--mu-w", "-0.3"],
+        ["solve", "--wall", "coulomb", "--mu-w", "inf"],
+        ["solve", "--mu-w", "0.3"],
+        ["solve", "--flux", "0"],
+        ["solve", "--flux", "1e-3", "--theta", "22.6"],
+        ["solve", "--solid-fraction", "1.5"],
+        ["solve", "--layer-depth", "-1"],
+        ["sweep", "--theta", "22", "--wall", "coulomb", "--out", "/nonexistent/x"],
+        ["sweep", "--theta", "22", "--mu-w", "0.3", "--out", "/nonexistent/x"],
         ["nosuchcommand"],
     ],
 )
@@ -89,3 +99,29 @@ def test_deadzone_plot(tmp_path):
     code, out, err = run("deadzone", "--R", "1.09", "--plot", str(f))
     assert code == 0, err
     assert f.stat().st_size > 10_000
+
+
+def test_solve_coulomb_json_and_profiles(capsys, tmp_path):
+    import csv
+
+    f = tmp_path / "p.csv"
+    assert cli.main(["solve", "--theta", "22.6", "--wall", "coulomb", "--mu-w", "0.3", "--json",
+                     "--profiles", str(f)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["status"] == "ok" and d["wall"] == "coulomb" and d["mu_w"] == 0.3
+    assert d["Q"] == pytest.approx(2 * 0.05 * d["q"], rel=1e-15)
+    assert 0 < d["h_wall"] < d["h_max"]
+    rows = list(csv.reader(open(f)))
+    assert rows[0] == ["location", "coordinate", "value_m", "w_m_per_s"]
+    where = {r[0] for r in rows[1:]}
+    assert where == {"axis", "wall", "surface"}
+    surface = [r for r in rows[1:] if r[0] == "surface"]
+    assert float(surface[0][2]) == 0.0 and float(surface[0][3]) == pytest.approx(d["v_max"])
+
+
+def test_solve_flux_readable(capsys):
+    assert cli.main(["solve", "--theta", "24", "--wall", "no-slip", "--json"]) == 0
+    Q = json.loads(capsys.readouterr().out)["Q"]
+    assert cli.main(["solve", "--flux", repr(Q), "--wall", "no-slip"]) == 0
+    out = capsys.readouterr().out
+    assert "theta = 24 deg" in out and "status: ok" in out

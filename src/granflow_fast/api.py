@@ -6,6 +6,7 @@ variables; this layer converts, validates and checks invariants before returning
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -32,7 +33,7 @@ ROUGH_ACCURACY_PER_RTOL = 2.0
 #: Points of the returned centre-line profile.
 N_PROFILE = 201
 
-_WALLS = ("rough", "no-slip")
+_WALLS = ("rough", "no-slip", "coulomb")
 
 
 # ----------------------------------------------------------------------------- Sect. 3
@@ -133,8 +134,23 @@ def _resolve_law(law):
     return law
 
 
+def _wall_friction(wall, mu_w):
+    """μ_w as the kernels take it: a finite value >= 0 for "coulomb", inf for "rough"."""
+    if wall not in _WALLS:
+        raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
+    if wall != "coulomb":
+        if mu_w is not None:
+            raise ValueError(f"mu_w is the friction of a Coulomb wall: give wall='coulomb' "
+                             f"(got wall={wall!r})")
+        return math.inf
+    if mu_w is None:
+        raise ValueError("wall='coulomb' needs mu_w, the wall's friction coefficient")
+    return check_number("mu_w", mu_w, nonneg=True)
+
+
 def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None,
-                  wall="rough", rtol=None, profiles=True):
+                  wall="rough", mu_w=None, rtol=None, profiles=True, solid_fraction=1.0,
+                  layer_depth=None):
     """Steady flow down a channel of half-width ``a`` (de Ryck et al., Sect. 4.2).
 
     Parameters
@@ -149,16 +165,33 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         Gravity [m/s²].
     law : Law, optional
         Friction law; default the Jop law of Eq. 31 with μs = 0.38, μ2 = 0.64, I0 = 0.28.
-    wall : {"rough", "no-slip"}
+    wall : {"rough", "no-slip", "coulomb"}
         ``"no-slip"``: the Bagnold zone only, with a no-slip wall (Sect. 4.2.1, App. B).
-        ``"rough"``: with the wall-slip matching zone (Sect. 4.2.2).
+        ``"rough"``: with the wall-slip matching zone (Sect. 4.2.2): the iso-velocity lines
+        arrive tangent to the wall.  ``"coulomb"``: a wall of friction ``mu_w``,
+        ``τ_w = min(μ_w, μ) σ_w``: the lines arrive at ``α_w = arcsin(min(μ_w/μ(I), 1))``
+        (Sect. 4.2.2; docs/paper-notes.md §10).
+    mu_w : float, optional
+        The Coulomb wall's friction coefficient (``wall="coulomb"`` only), ``>= 0``.  With
+        ``mu_w >= μ(I -> ∞)`` the wall is rough.
     rtol : float, optional
         Relative tolerance.  No-slip: of the traces and root finders (default 1e-10).
         Rough: of the march in depth; the line traces run at ``rtol/10`` (default 5e-9, at
         every slope: the scalars are then within 1e-8).
     profiles : bool
         Also return the velocity profiles on the axis and on the wall (rough wall: from the
-        march's accepted steps and their dense output, no extra shootings).
+        march's accepted steps and their dense output, no extra shootings), and the surface
+        velocity across the channel, ``surface_x``/``surface_w`` (closed form).
+    solid_fraction : float
+        φ in ``(0, 1]``.  The model's inertial number uses the bulk density ``ρ = φ ρ_p``
+        (``P = ρ g cos θ y``).  If the law's ``I0`` was fitted with the grain density ``ρ_p``
+        (as in Jop et al. 2005), give φ: velocities and fluxes scale by ``sqrt(φ)``, depths
+        do not (docs/paper-notes.md §11).  Default 1: ``I0`` refers to the bulk density.
+    layer_depth : float, optional
+        Depth D [m] of granular material in the channel.  The construction assumes a heap
+        deep enough that the flowing zone ends inside it; where ``D <= h_max`` (or, for the
+        no-slip wall, ``D <= h_bagnold``) the result has status ``"reaches_bottom"``, its
+        numbers are those of the deep heap, and the message says so.
 
     Returns
     -------
@@ -178,9 +211,13 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     a = check_number("half_width", half_width, positive=True)
     d = check_number("diameter", diameter, positive=True)
     g = check_number("g", g, positive=True)
+    phi = check_number("solid_fraction", solid_fraction, positive=True)
+    if phi > 1.0:
+        raise ValueError(f"solid_fraction must be <= 1, got {phi!r}")
+    if layer_depth is not None:
+        layer_depth = check_number("layer_depth", layer_depth, positive=True)
     law = _resolve_law(law)
-    if wall not in _WALLS:
-        raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
+    mu_w = _wall_friction(wall, mu_w)
     if rtol is None:
         rtol = DEFAULT_RTOL if wall == "no-slip" else DEFAULT_RTOL_ROUGH
     rtol = check_rtol(rtol, lo=1e-13 if wall == "no-slip" else 1e-11, hi=1e-3)
@@ -189,13 +226,22 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     p = law.params
     nan = math.nan
     common = dict(wall=wall, theta_deg=theta_deg, tan_theta=tan_theta, half_width=a,
-                  diameter=d, g=g, rtol=rtol, law=law)
+                  diameter=d, g=g, rtol=rtol, law=law, solid_fraction=phi,
+                  mu_w=mu_w if wall == "coulomb" else math.nan)
+    g_I = g * phi  # the velocity scale sqrt(P/ρ_p) with P = φ ρ_p g cos θ y
     lo, hi = law.tan_range
     if not lo < tan_theta < hi:
         return res.ChannelResult(
             status=res.NO_STEADY_FLOW,
             message=(f"tan(theta) = {tan_theta:.6g} is outside ({lo:.6g}, {hi:.6g}): "
                      "no steady flow (Sect. 4.2)"),
+            H_star=nan, psi_star=nan, B_max_at_H_star=nan, h_bagnold=nan, h_bagnold_over_a=nan,
+            L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=0, **common)
+    if mu_w == 0.0:
+        return res.ChannelResult(
+            status=res.NO_STEADY_FLOW,
+            message=("a frictionless wall (mu_w = 0) holds no shear: the iso-velocity lines "
+                     "meet it as they meet the axis, and the flowing zone has no finite depth"),
             H_star=nan, psi_star=nan, B_max_at_H_star=nan, h_bagnold=nan, h_bagnold_over_a=nan,
             L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=0, **common)
     # the rough-wall march traces its lines at rtol/100; so does its Bagnold part
@@ -207,10 +253,8 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
     st, H, Bm, xi_s, ell, area, nfev = out
     if st != ch.OK:
         status = res.NO_STEADY_FLOW if st == ch.NO_STEADY_FLOW else res.FAILED
-        msg = {ch.NO_STEADY_FLOW: "no fixed point B*(H) = 1/2 exists: no steady flow",
-               ch.ROOT_FAILED: "the root finder for H* (B* = 1/2) did not converge",
-               ch.TRACE_FAILED: "the trace of the Bagnold iso-velocity line failed"}.get(
-                   st, f"kernel status {st}")
+        msg = ("no fixed point B*(H) = 1/2 exists: no steady flow" if st == ch.NO_STEADY_FLOW
+               else KERNEL_MESSAGES.get(st, f"kernel status {st}"))
         return res.ChannelResult(
             status=status, message=msg, H_star=nan, psi_star=nan, B_max_at_H_star=nan,
             h_bagnold=nan, h_bagnold_over_a=nan, L_theta=nan, surface_slope=nan, v_max=nan,
@@ -225,22 +269,51 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
             L_theta=nan, surface_slope=nan, v_max=nan, q=nan, q_paper=nan, nfev=int(nfev),
             **common)
     h_b, hb_over_a, L_theta, v_max, q, q_paper = noslip_scalars(
-        theta_deg, H, xi_s, ell, area, law.I_ref, a, d, g)
+        theta_deg, H, xi_s, ell, area, law.I_ref, a, d, g_I)
     mu0 = float(K.mu_surface(p))
     slope = -math.sqrt((mu0 / tan_theta) ** 2 - 1.0) if math.isfinite(mu0) else -math.inf
-    C = law.I_ref / d * math.sqrt(g * math.cos(math.radians(theta_deg)) / H)  # profile
-    if wall == "rough":
-        return _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common,
-                            dict(H_star=H, psi_star=-0.5 * math.log(H), B_max_at_H_star=Bm,
-                                 h_bagnold=h_b, h_bagnold_over_a=hb_over_a, L_theta=L_theta,
-                                 surface_slope=slope, q_paper=q_paper))
-    hs = np.linspace(0.0, h_b, N_PROFILE)
-    ws = 2.0 / 3.0 * C * (h_b**1.5 - hs**1.5)
-    return res.ChannelResult(
-        status=res.OK, message="ok", H_star=H, psi_star=-0.5 * math.log(H), B_max_at_H_star=Bm,
-        h_bagnold=h_b, h_bagnold_over_a=hb_over_a, L_theta=L_theta, surface_slope=slope,
-        v_max=v_max, q=q, q_paper=q_paper, nfev=int(nfev), profile_h=hs, profile_w=ws,
-        **common)
+    bagnold = dict(H_star=H, psi_star=-0.5 * math.log(H), B_max_at_H_star=Bm, h_bagnold=h_b,
+                   h_bagnold_over_a=hb_over_a, L_theta=L_theta, surface_slope=slope,
+                   q_paper=q_paper)
+    if wall != "no-slip":
+        r = _solve_rough(law, K, builtin, tan_theta, a, d, g_I, mu_w, rtol, profiles, common,
+                         bagnold)
+    else:
+        extra = {}
+        if profiles:
+            C = law.I_ref / d * math.sqrt(g_I * math.cos(math.radians(theta_deg)) / H)
+            hs = np.linspace(0.0, h_b, N_PROFILE)
+            extra = dict(profile_h=hs, profile_w=2.0 / 3.0 * C * (h_b**1.5 - hs**1.5),
+                         **_surface_velocity(a, h_b, 0.0, v_max))
+        # the no-slip Bagnold zone meets the wall only at the surface corner: h_wall = 0
+        r = res.ChannelResult(status=res.OK, message="ok", v_max=v_max, q=q, Q=2.0 * a * q,
+                              h_wall=0.0, nfev=int(nfev), **extra, **bagnold, **common)
+    return _check_layer(r, layer_depth)
+
+
+def _surface_velocity(a, h_b, w_wall, v_max):
+    """``w(x, 0)`` across the channel, ``0 <= x <= a`` (Sect. 4.2.1).
+
+    The free surface is crossed only by Bagnold lines: the line from axis depth
+    ``h <= h_B`` reaches it at ``x = a h/h_B`` (self-similarity), so that
+    ``w(x, 0) = w_wall + (v_max - w_wall) (1 - (x/a)^{3/2})`` (Eq. 37).
+    """
+    x = np.linspace(0.0, a, N_PROFILE)
+    return {"surface_x": x, "surface_w": w_wall + (v_max - w_wall) * (1.0 - (x / a) ** 1.5)}
+
+
+def _check_layer(r, layer_depth):
+    """Status ``"reaches_bottom"`` where the flowing zone is deeper than the layer."""
+    if layer_depth is None or not r.success:
+        return r
+    depth = r.h_bagnold if r.wall == "no-slip" else r.h_max
+    if layer_depth > depth:
+        return r
+    return dataclasses.replace(
+        r, status=res.REACHES_BOTTOM,
+        message=(f"the flowing zone (depth {depth:.6g} m on the axis) reaches the bottom of "
+                 f"the layer (D = {layer_depth:.6g} m): the construction assumes a deep heap "
+                 "(Sect. 4.2); the numbers are those of a deep heap"))
 
 
 def _steady_slope(theta_deg, law):
@@ -356,9 +429,11 @@ def thin_layer_profile(theta_deg, depth, *, y=None, diameter=0.5e-3, g=9.81, law
     return {"y": ys, "w": c * (D**1.5 - ys**1.5), "I_e": I_e, "status": res.OK}
 
 
-_ROUGH_MESSAGES = {
-    -10: "the root finder for the Bagnold fixed point did not converge",
-    -11: "the trace of an iso-velocity line failed",
+#: Kernel status -> the message of a "failed" result; one table for ``solve_channel`` and
+#: ``sweep`` (-10 and -11 arise in the Bagnold part, which both walls share).
+KERNEL_MESSAGES = {
+    -10: "the root finder for H* (B* = 1/2) did not converge",
+    -11: "the trace of the Bagnold iso-velocity line failed",
     -20: "the wall-tangency shooting failed to bracket or converge",
     -21: "no iso-line from this depth can be tangent to the wall",
     -22: "the march in depth did not reach the end of the flow (v -> 0)",
@@ -380,22 +455,34 @@ def _rough_kernel(law, K, builtin):
     return law.matching.solve_rough
 
 
-def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, bagnold):
-    """Rough wall (Sect. 4.2.2): the matching zone by nested shooting; see physics.matching."""
+def _solve_rough(law, K, builtin, tan_theta, a, d, g, mu_w, rtol, profiles, common, bagnold):
+    """Rough or Coulomb wall (Sect. 4.2.2): the matching zone by nested shooting; see
+    physics.matching."""
     from .physics import matching as mz
 
     p = law.params
     solve = _rough_kernel(law, K, builtin)
+    cfg = mz.DEFAULT_CFG
+    if math.isfinite(mu_w):
+        cfg = cfg.copy()
+        cfg[mz.G_MU_W] = mu_w
     st, sc, cn, steps, prof = solve(tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, profiles,
-                                    mz.DEFAULT_CFG)
+                                    cfg)
     work = dict(nfev=int(cn[mz.C_NFEV]),
                 n_outer_steps=int(steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]),
                 n_shootings=int(cn[mz.C_SHOOT]), n_traces=int(cn[mz.C_TRACE]),
                 n_fallbacks=int(cn[mz.C_FALLBACK]))
     nan = math.nan
+    if st == mz.NO_FINITE_DEPTH:
+        return res.ChannelResult(
+            status=res.NO_STEADY_FLOW, v_max=nan, q=nan, **work,
+            **{k: nan for k in bagnold}, **common,
+            message=(f"no finite flowing depth: the march in depth reaches h = "
+                     f"e^{mz.Z_SPAN:g} h_Bagnold with psi finite (the wall, mu_w = {mu_w:g}, "
+                     "is too weak to hold the flow)"))
     if st != ch.OK:
         # no partial numbers: the Bagnold scalars of a failed rough solve are NaN too
-        msg = _ROUGH_MESSAGES.get(st, f"kernel status {st}")
+        msg = KERNEL_MESSAGES.get(st, f"kernel status {st}")
         return res.ChannelResult(status=res.FAILED, message=msg, v_max=nan, q=nan, **work,
                                  **{k: nan for k in bagnold}, **common)
     h_b, h_max, w_wall, v_max, q = rough_scalars(
@@ -403,10 +490,13 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, rtol, profiles, common, ba
         sc[mz.S_WMAX], sc[mz.S_QMAX], law.I_ref, a, d, g)
     R = tan_theta / law.tan_range[0] if law.tan_range[0] > 0 else math.inf
     extra = _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall) if profiles else {}
+    if profiles:
+        extra.update(_surface_velocity(a, h_b, w_wall, v_max))
     return res.ChannelResult(
-        status=res.OK, message="ok", v_max=v_max, q=q, h_max=h_max, h_max_over_a=h_max / a,
-        w_wall_surface=w_wall, Lambda_mu_s=lambda_eq14(R),
-        rel_accuracy=ROUGH_ACCURACY_PER_RTOL * rtol, **work, **extra, **bagnold, **common)
+        status=res.OK, message="ok", v_max=v_max, q=q, Q=2.0 * a * q, h_max=h_max,
+        h_max_over_a=h_max / a, h_wall=a * sc[mz.S_YW_END], w_wall_surface=w_wall,
+        Lambda_mu_s=lambda_eq14(R), rel_accuracy=ROUGH_ACCURACY_PER_RTOL * rtol, **work,
+        **extra, **bagnold, **common)
 
 
 def _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall):
@@ -423,12 +513,19 @@ def _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall):
     hs_b = np.linspace(0.0, h_b, 41)[:-1]
     with np.errstate(divide="ignore"):
         psi = np.log(np.concatenate([np.full(hs_b.size, v0), v_m]))
+    wall_y = a * prof[:, mz.P_YW]
+    wall_w = w_m
+    if wall_y[0] > 0.0:
+        # a weak Coulomb wall: the line from h_B meets the wall below the surface, and the
+        # wall above it slides with that line's velocity (paper-notes §10)
+        wall_y = np.concatenate([[0.0], wall_y])
+        wall_w = np.concatenate([[w_m[0]], w_m])
     return {
         "profile_h": np.concatenate([hs_b, h_m]),
         "profile_w": np.concatenate([w_wall + C0 * v0 * 2.0 / 3.0 * (h_b**1.5 - hs_b**1.5), w_m]),
         "profile_psi": psi,
-        "wall_y": a * prof[:, mz.P_YW],
-        "wall_w": w_m,
+        "wall_y": wall_y,
+        "wall_w": wall_w,
     }
 
 

@@ -142,29 +142,37 @@ def _law_from_ns(ns):
 
 
 def _write_profiles(r, path):
-    """CSV with the axis profile w(0, h) and, for a rough wall, the wall profile w(a, y)."""
+    """CSV of the velocity profiles: the axis w(0, h) and, past the no-slip wall, the wall
+    w(a, y), both against the depth; the free surface w(x, 0) against x."""
     import csv
 
+    rows = [("axis", "depth", r.profile_h, r.profile_w), ("wall", "depth", r.wall_y, r.wall_w),
+            ("surface", "x", r.surface_x, r.surface_w)]
     with open(path, "w", newline="") as fh:
         out = csv.writer(fh)
-        out.writerow(["location", "depth_m", "w_m_per_s"])
-        for h, w in zip(r.profile_h, r.profile_w):
-            out.writerow(["axis", repr(float(h)), repr(float(w))])
-        if r.wall_y is not None:
-            for y, w in zip(r.wall_y, r.wall_w):
-                out.writerow(["wall", repr(float(y)), repr(float(w))])
+        out.writerow(["location", "coordinate", "value_m", "w_m_per_s"])
+        for where, coord, xs, ws in rows:
+            if xs is None:
+                continue
+            for x, w in zip(xs, ws):
+                out.writerow([where, coord, repr(float(x)), repr(float(w))])
 
 
 def _cmd_solve(ns):
     from . import api
 
+    if ns.flux is not None and ns.theta is not None:
+        return _fail("give --theta or --flux, not both")
     try:
         law = _law_from_ns(ns)
-        r = api.solve_channel(ns.theta, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
-                              law=law, wall=ns.wall, rtol=ns.rtol)
+        kw = dict(half_width=ns.half_width, diameter=ns.diameter, g=ns.g, law=law,
+                  wall=ns.wall, mu_w=ns.mu_w, rtol=ns.rtol, solid_fraction=ns.solid_fraction,
+                  layer_depth=ns.layer_depth)
+        if ns.flux is not None:
+            r = api.solve_for_flux(ns.flux, **kw)
+        else:
+            r = api.solve_channel(22.6 if ns.theta is None else ns.theta, **kw)
     except ValueError as exc:
-        return _fail(str(exc))
-    except NotImplementedError as exc:
         return _fail(str(exc))
     if ns.profiles and r.success:
         try:
@@ -176,18 +184,20 @@ def _cmd_solve(ns):
 
         try:
             if r.wall == "no-slip":
-                plotting.plot_flow_net(api.flow_net(ns.theta, law=law), ns.plot, ns.theta)
+                plotting.plot_flow_net(api.flow_net(r.theta_deg, law=law), ns.plot, r.theta_deg)
             else:
                 plotting.plot_field(api.velocity_field(
-                    ns.theta, half_width=ns.half_width, diameter=ns.diameter, g=ns.g, law=law,
-                    rtol=ns.rtol), ns.plot)
+                    r.theta_deg, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
+                    law=law, rtol=ns.rtol), ns.plot)
         except OSError as exc:
             return _fail(f"cannot write {ns.plot}: {exc}")
-    per_rtol = api.ROUGH_ACCURACY_PER_RTOL if r.wall == "rough" else ACCURACY_PER_RTOL[r.wall]
+    per_rtol = (ACCURACY_PER_RTOL["no-slip"] if r.wall == "no-slip"
+                else api.ROUGH_ACCURACY_PER_RTOL)
     acc = per_rtol * r.rtol
     spec = f".{_digits(acc)}g"
-    lines = [f"granular channel flow, theta = {r.theta_deg:g} deg, wall = {r.wall}, law = {law!r}",
-             f"status: {r.status}"]
+    wall = r.wall if r.wall != "coulomb" else f"coulomb (mu_w = {r.mu_w:g})"
+    lines = [f"granular channel flow, theta = {r.theta_deg:.10g} deg, wall = {wall}, "
+             f"law = {law!r}", f"status: {r.status}"]
     if r.success:
         lines += [
             f"H* (B* = 1/2, Eq. 28)          = {_fmt(r.H_star, spec)}",
@@ -199,12 +209,16 @@ def _cmd_solve(ns):
             f"V_max (axis, surface)          = {_fmt(r.v_max, spec)} m/s" + ("   (Eq. 37)" if r.wall == "no-slip" else ""),
             f"q (exact integral of w)        = {_fmt(r.q, spec)} m^2/s per unit width 2a",
             f"q_paper (Eq. 39, no-slip)      = {_fmt(r.q_paper, spec)} m^2/s",
+            f"Q = 2a q (total volume flux)   = {_fmt(r.Q, spec)} m^3/s",
             f"a = {r.half_width:g} m, d = {r.diameter:g} m, g = {r.g:g} m/s^2, rtol = {r.rtol:g}; "
             f"values shown to their accuracy, ~{acc:.0e} relative",
         ]
-        if r.wall == "rough":
+        if r.solid_fraction != 1.0:
+            lines.insert(-1, f"velocities and fluxes include sqrt(phi), phi = {r.solid_fraction:g}")
+        if r.wall != "no-slip":
             lines[-1:-1] = [
                 f"h_max (end of the flow on the axis) = {_fmt(r.h_max, spec)} m   (h_max/a = {_fmt(r.h_max_over_a, spec)})",
+                f"h_wall (flowing depth at the wall)  = {_fmt(r.h_wall, spec)} m",
                 f"w_wall_surface (wall slip at y = 0) = {_fmt(r.w_wall_surface, spec)} m/s",
                 f"Lambda a, dead zone for mu = mu_s    = {_fmt(r.Lambda_mu_s * r.half_width, spec)} m (Eq. 14)",
             ]
@@ -333,12 +347,12 @@ def _cmd_sweep(ns):
         axes = {name: parse_values(getattr(ns, attr)) if getattr(ns, attr) is not None else dflt
                 for name, attr, dflt in (("theta_deg", "theta", None), ("mu_s", "mu_s", 0.38),
                                          ("mu_2", "mu_2", 0.64), ("I0", "i0", 0.28))}
+        mu_w = None if ns.mu_w is None else parse_values(ns.mu_w)
     except ValueError as exc:
         return _fail(str(exc))
-    wall = list(sw.WALLS) if ns.wall == "both" else [ns.wall]
     try:
         r = sw.sweep(axes["theta_deg"], mu_s=axes["mu_s"], mu_2=axes["mu_2"], I0=axes["I0"],
-                     wall=wall, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
+                     wall=ns.wall, mu_w=mu_w, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
                      rtol=ns.rtol, out=ns.out, resume=ns.resume, threads=ns.threads,
                      chunk_size=ns.chunk_size, progress=not ns.no_progress and not ns.json)
     except (ValueError, FileExistsError, RuntimeError) as exc:
@@ -511,9 +525,19 @@ def build_parser():
     d.set_defaults(func=_cmd_deadzone)
 
     s = sub.add_parser("solve", help="steady channel flow (Sect. 4)")
-    s.add_argument("--theta", type=_finite_float, default=22.6, help="slope in degrees (default 22.6)")
-    s.add_argument("--wall", choices=["rough", "no-slip"], default="rough",
-                   help="rough: wall slip and matching zone (default); no-slip: Bagnold zone only")
+    s.add_argument("--theta", type=_finite_float, default=None,
+                   help="slope in degrees (default 22.6)")
+    s.add_argument("--wall", choices=["rough", "no-slip", "coulomb"], default="rough",
+                   help="rough: wall slip and matching zone (default); no-slip: Bagnold zone "
+                        "only; coulomb: a wall of friction --mu-w")
+    s.add_argument("--mu-w", type=_finite_float, default=None,
+                   help="friction coefficient of a Coulomb wall (with --wall coulomb)")
+    s.add_argument("--flux", type=_finite_float, default=None, metavar="Q",
+                   help="find the slope that carries the total flux Q [m^3/s] (instead of --theta)")
+    s.add_argument("--solid-fraction", type=_finite_float, default=1.0, metavar="PHI",
+                   help="phi, if the law's I0 refers to the grain density (default 1)")
+    s.add_argument("--layer-depth", type=_finite_float, default=None, metavar="D",
+                   help="depth of granular material [m]: flags a flow that reaches the bottom")
     s.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
     s.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
     s.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
@@ -521,10 +545,10 @@ def build_parser():
     s.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
     s.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
     s.add_argument("--rtol", type=_positive_float, default=None,
-                   help="tolerance (default 1e-10 no-slip, 1e-7 rough)")
+                   help="tolerance (default 1e-10 no-slip, 5e-9 rough and coulomb)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--profiles", metavar="FILE.csv",
-                   help="write the axis and wall velocity profiles as CSV")
+                   help="write the axis, wall and surface velocity profiles as CSV")
     s.add_argument("--plot", metavar="FILE",
                    help="draw the velocity field (rough) or the flow net (no-slip, Fig. 6) into FILE")
     s.set_defaults(func=_cmd_solve)
@@ -564,12 +588,15 @@ def build_parser():
     w.add_argument("--mu-s", default=None, metavar="VALUES", help="Jop law mu_s (0.38); ranges too")
     w.add_argument("--mu-2", default=None, metavar="VALUES", help="Jop law mu_2 (0.64); ranges too")
     w.add_argument("--i0", default=None, metavar="VALUES", help="Jop law I0 (0.28); ranges too")
-    w.add_argument("--wall", choices=["rough", "no-slip", "both"], default="rough")
+    w.add_argument("--wall", choices=["rough", "no-slip", "coulomb", "both"], default="rough",
+                   help="the wall axis (both: rough and no-slip)")
+    w.add_argument("--mu-w", metavar="A:B:STEP|LIST", default=None,
+                   help="Coulomb wall friction values (the mu_w axis, with --wall coulomb)")
     w.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
     w.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
     w.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
     w.add_argument("--rtol", type=_positive_float, default=None,
-                   help="tolerance (default 1e-7 rough, 1e-10 no-slip)")
+                   help="tolerance (default 5e-9 rough and coulomb, 1e-10 no-slip)")
     w.add_argument("--out", required=True, metavar="DIR", help="output directory (chunked, resumable)")
     w.add_argument("--resume", action="store_true", help="continue the sweep in --out")
     w.add_argument("--threads", type=_positive_int, default=None,

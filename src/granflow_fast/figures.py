@@ -48,6 +48,9 @@ ROUGH_END_GAP = 1e-3
 #: at 0.991, 0.994 and 0.997 μ2.
 FIG11_FRACTIONS = (0.05, 0.2, 0.4, 0.6, 0.8)
 FIG11_MU2_FRACTIONS = (0.991, 0.994, 0.997)
+#: Coulomb walls of the side-wall figures, and their slopes (full mode; quick: N_ROUGH_QUICK).
+COULOMB_MU_W = (0.2, 0.3, 0.4, 0.5)
+N_COULOMB = 32
 #: Grid of the velocity field, full and quick mode.
 FIELD_GRID, FIELD_GRID_QUICK = (201, 121), (81, 51)
 #: Pixels of the high-resolution (θ, ψ) phase map and of the matching-ODE direction field
@@ -71,7 +74,7 @@ def _theta(tan_theta):
     return math.degrees(math.atan(tan_theta))
 
 
-def sweep(tans, wall, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None):
+def sweep(tans, wall, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, mu_w=None):
     """Solve the channel at each slope; arrays of the scaled quantities of Figs. 5, 7–9.
 
     Returns
@@ -88,9 +91,9 @@ def sweep(tans, wall, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None):
     out = {k: [] for k in keys}
     failed = []
     for t in tans:
-        kw = dict(half_width=a, diameter=diameter, g=g, law=law, wall=wall)
-        if wall == "rough":
-            kw["profiles"] = False
+        kw = dict(half_width=a, diameter=diameter, g=g, law=law, wall=wall, profiles=False)
+        if wall == "coulomb":
+            kw["mu_w"] = mu_w
         r = api.solve_channel(_theta(t), **kw)
         if not r.success:
             failed.append((float(t), r.message))
@@ -98,7 +101,7 @@ def sweep(tans, wall, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None):
         out["tan_theta"].append(r.tan_theta)
         out["q_star"].append(r.q / (a * scale))
         out["v_star"].append(r.v_max / scale)
-        out["h_over_a"].append(r.h_max_over_a if wall == "rough" else r.h_bagnold_over_a)
+        out["h_over_a"].append(r.h_bagnold_over_a if wall == "no-slip" else r.h_max_over_a)
         out["h_bagnold_over_a"].append(r.h_bagnold_over_a)
         out["q_paper_star"].append(r.q_paper / (a * scale) if wall == "no-slip" else math.nan)
         out["rtol"].append(r.rtol)
@@ -428,10 +431,107 @@ def _matching_map(ctx):
     ), f
 
 
+def _walls(ctx):
+    """Coulomb-wall sweeps for ``COULOMB_MU_W`` (the rough wall is ``ctx.rough()``)."""
+    def run():
+        n = N_ROUGH_QUICK if ctx.quick else N_COULOMB
+        tans = slopes(ctx.mu_s + ROUGH_END_GAP, ctx.mu_2 - ROUGH_END_GAP, n)
+        return {m: sweep(tans, "coulomb", mu_w=m, **ctx.geom) for m in COULOMB_MU_W}
+    return ctx.cached("coulomb", run)
+
+
+def _wall_curves(ctx, x, y):
+    walls, ro = _walls(ctx), ctx.rough()
+    curves = [dict(x=walls[m][x], y=walls[m][y], style=st, label=f"Coulomb wall, μ_w = {m:g}")
+              for m, st in zip(COULOMB_MU_W, ("-", "--", "-.", ":"))]
+    curves.append(dict(x=ro[x], y=ro[y], style="k-", lw=2.2, label="rough wall"))
+    return curves
+
+
+def _missing(ctx):
+    n = sum(len(w["failed"]) for w in _walls(ctx).values())
+    return f"; {n} slope(s) without a finite depth or failed are left out" if n else ""
+
+
+def _coulomb_depth(ctx):
+    name = "coulomb_depth.png"
+    plotting.plot_sweep(_wall_curves(ctx, "tan_theta", "h_over_a"), ctx.path(name),
+                        xlabel="tan θ", ylabel="h_max / a", xlog=False, ylog=True,
+                        title="Depth of the flowing zone on the axis, Coulomb side walls",
+                        legend_loc="upper left")
+    walls = _walls(ctx)
+    return name, (
+        "h_max/a against tanθ for Coulomb side walls μ_w = "
+        + ", ".join(f"{m:g}" for m in COULOMB_MU_W)
+        + " and the rough wall (the limit μ_w ≥ μ2): a smoother wall holds a deeper flowing "
+        f"zone (Sect. 4.2.2, docs/paper-notes.md §10; no paper figure). {ctx.law_text}"
+        f"{_missing(ctx)}."
+    ), {"rough": ctx.rough(), **{f"mu_w={m:g}": walls[m] for m in COULOMB_MU_W}}
+
+
+def _surface_profiles(ctx):
+    name = "surface_velocity.png"
+    results = [("rough wall", api.solve_channel(ctx.theta, **ctx.geom))]
+    results += [(f"μ_w = {m:g}", api.solve_channel(ctx.theta, wall="coulomb", mu_w=m,
+                                                   **ctx.geom)) for m in COULOMB_MU_W]
+    results.append(("no-slip wall", api.solve_channel(ctx.theta, wall="no-slip", **ctx.geom)))
+    ok = [(lab, r) for lab, r in results if r.success]
+    s = math.sqrt(ctx.g * ctx.a)
+    curves = [dict(x=r.surface_x / ctx.a, y=r.surface_w / s, style=st, label=lab)
+              for (lab, r), st in zip(ok, ("k-", "-", "--", "-.", ":", "k--"))]
+    plotting.plot_sweep(curves, ctx.path(name), xlabel="x / a", ylabel=r"$w(x, 0) / \sqrt{g a}$",
+                        xlog=False, title=f"Surface velocity across the channel, θ = {ctx.theta:g}°",
+                        legend_loc="lower left")
+    return name, (
+        f"Surface velocity w(x, 0)/√(g a) across the channel at θ = {ctx.theta:g}° for the rough, "
+        "Coulomb and no-slip walls: the closed form of the Bagnold zone, w = w_wall + "
+        "(V_max − w_wall)(1 − (x/a)^{3/2}) (the line from axis depth h reaches the surface at "
+        f"x = a h/h_B); the wall slips at x = a except for the no-slip wall. {ctx.law_text}, "
+        f"{ctx.geom_text}."
+    ), {lab: (r.surface_x / ctx.a, r.surface_w / s) for lab, r in ok}
+
+
+def _side_wall_scaling(ctx):
+    name = "side_wall_scaling.png"
+    walls = _walls(ctx)
+    curves, fits = [], {}
+    for m, st in zip(COULOMB_MU_W, ("-", "--", "-.", ":")):
+        w = walls[m]
+        x = w["h_over_a"] / 2.0  # h_max / W, W = 2a
+        curves.append(dict(x=x, y=w["tan_theta"], style=st, label=f"μ_w = {m:g}"))
+        fits[m] = _line_fit(x, w["tan_theta"], ctx.mu_s)
+    plotting.plot_sweep(curves, ctx.path(name), xlabel="h_max / W", ylabel="tan θ", xlog=False,
+                        title="Side-wall scaling: tan θ against h_max / W",
+                        legend_loc="lower right")
+    text = "; ".join(f"μ_w = {m:g}: slope {f['slope']:.3g} (μ_w/slope {m / f['slope']:.3g}), "
+                     f"intercept {f['intercept']:.4f}, largest deviation {f['max_dev']:.2g}"
+                     for m, f in fits.items())
+    return name, (
+        "tanθ against h_max/W (W = 2a) for Coulomb side walls, the scaling channel experiments "
+        "report (Taberlet et al. 2003, Jop et al. 2005: tanθ ≈ μs + μ_w h/W).  Least-squares "
+        "lines over the slopes with h_max/W <= 1: " + text + ".  The model's curves are not "
+        f"straight lines: they rise from μs at h_max → 0 and bend up towards μ2. {ctx.law_text}"
+        f"{_missing(ctx)}."
+    ), {"fits": fits, **{f"mu_w={m:g}": walls[m] for m in COULOMB_MU_W}}
+
+
+def _line_fit(x, y, mu_s):
+    """Least-squares line ``y = intercept + slope x`` over ``x <= 1``, and its worst misfit."""
+    keep = np.isfinite(x) & (x <= 1.0)
+    if np.count_nonzero(keep) < 3:
+        return {"slope": math.nan, "intercept": math.nan, "max_dev": math.nan, "n": 0}
+    slope, intercept = np.polyfit(x[keep], y[keep], 1)
+    dev = np.max(np.abs(intercept + slope * x[keep] - y[keep]))
+    return {"slope": float(slope), "intercept": float(intercept), "max_dev": float(dev),
+            "n": int(np.count_nonzero(keep)), "mu_s": mu_s}
+
+
 FIGURES = (
     ("fig02", _fig02), ("fig03", _fig03), ("fig04", _fig04), ("fig05", _fig05),
     ("fig06", _fig06), ("fig07", _fig07), ("fig08", _fig08), ("fig09", _fig09),
     ("fig10", _fig10), ("fig11", _fig11), ("field", _field),
+    ("coulomb_depth", _coulomb_depth), ("surface_velocity", _surface_profiles),
+    ("side_wall_scaling", _side_wall_scaling),
 )
 #: Drawn when :mod:`granflow_fast.phasemap` is importable.
 PHASEMAP_FIGURES = (("phasemap", _phasemap), ("matching_field", _matching_map))

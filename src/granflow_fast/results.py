@@ -5,7 +5,10 @@ Status strings are the public vocabulary (also printed by the CLI as JSON):
 ``"ok"``               the solution was computed to the requested tolerance;
 ``"no_steady_flow"``   the paper's physics admits no steady flow for these inputs
                        (a result, not an error);
-``"failed"``           a numerical failure (the message says which); the scalars are NaN.
+``"failed"``           a numerical failure (the message says which); the scalars are NaN;
+``"reaches_bottom"``   the flowing zone is deeper than the given layer depth D: the
+                       deep-heap construction does not apply (its numbers are kept, for
+                       reference).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 OK = "ok"
 NO_STEADY_FLOW = "no_steady_flow"
 FAILED = "failed"
+REACHES_BOTTOM = "reaches_bottom"
 
 
 def _scalar_dict(obj, exclude=()):
@@ -97,6 +101,11 @@ class ChannelResult:
     slip (Sect. 4.2.2), and ``h_max`` (depth of the flow on the axis), ``w_wall_surface``
     (sliding velocity at the top of the wall) and ``Lambda_mu_s`` (the constant-friction dead
     zone depth over a for μ = μs, Eq. 14) are set; ``q_paper`` stays the no-slip Eq. 39.
+    ``Q = 2a q`` is the total volume flux [m³/s]; ``h_wall`` [m] the depth at which the
+    flowing zone meets the wall (0 for no-slip: only at the surface corner);
+    ``surface_x``/``surface_w`` the surface velocity ``w(x, 0)`` for ``0 <= x <= a``.
+    ``solid_fraction`` φ: velocities and fluxes carry the factor ``sqrt(φ)`` (see
+    ``solve_channel``).
     Profiles: ``profile_h``/``profile_w`` on the axis with ``profile_psi`` = ψ(h) (Eq. 29;
     -inf at h_max), ``wall_y``/``wall_w`` on the wall.
 
@@ -131,6 +140,10 @@ class ChannelResult:
     rtol: float
     nfev: int
     h_max: float = math.nan
+    mu_w: float = math.nan
+    Q: float = math.nan
+    h_wall: float = math.nan
+    solid_fraction: float = 1.0
     h_max_over_a: float = math.nan
     w_wall_surface: float = math.nan
     Lambda_mu_s: float = math.nan
@@ -145,6 +158,8 @@ class ChannelResult:
     profile_psi: np.ndarray = field(repr=False, default=None)
     wall_y: np.ndarray = field(repr=False, default=None)
     wall_w: np.ndarray = field(repr=False, default=None)
+    surface_x: np.ndarray = field(repr=False, default=None)
+    surface_w: np.ndarray = field(repr=False, default=None)
 
     @property
     def success(self):

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import os
 import re
 import socket
@@ -57,26 +58,23 @@ PENDING = -1
 KERNEL_MESSAGES = {
     0: "ok",
     1: "no steady flow: tan(theta) outside (mu_s, mu_2), or no fixed point B*(H) = 1/2",
-    -10: "the root finder for H* (B* = 1/2) did not converge",
-    -11: "the trace of an iso-velocity line failed",
-    -20: "the wall-tangency shooting failed to bracket or converge",
-    -21: "no iso-line from this depth can be tangent to the wall",
-    -22: "the march in depth did not reach the end of the flow (v -> 0)",
-    -23: ("invariant violated: the wall depth of the last line differs between the march and "
-          "its shooting"),
+    mz.NO_FINITE_DEPTH: "no finite flowing depth: the Coulomb wall is too weak to hold the flow",
+    **api.KERNEL_MESSAGES,
     ks.INVARIANT_VIOLATED: "invariant violated: Bagnold line shorter than its chord",
 }
 
-WALLS = ("rough", "no-slip")
-INPUT_COLUMNS = ("theta_deg", "mu_s", "mu_2", "I0", "wall")
+#: Wall names, in the order of their codes in the ``wall`` column (physics.sweep.W_*).
+WALLS = ("rough", "no-slip", "coulomb")
+INPUT_COLUMNS = ("theta_deg", "mu_s", "mu_2", "I0", "wall", "mu_w")
 FLOAT_COLUMNS = ks.FLOAT_COLUMNS
 INT_COLUMNS = ks.INT_COLUMNS
 #: Every column of a sweep table, in order.
 COLUMNS = INPUT_COLUMNS + FLOAT_COLUMNS + INT_COLUMNS
 
 FORMAT = "granflow_fast.sweep"
-#: 2: the n_traces column; settings without the near-μ2 tolerance.
-VERSION = 2
+#: 2: the n_traces column; settings without the near-μ2 tolerance.  3: Coulomb walls (the
+#: mu_w column and wall axis entries), the Q and h_wall columns.
+VERSION = 3
 MANIFEST = "manifest.json"
 CHUNK_DIR = "chunks"
 LOCK = "lock"
@@ -164,16 +162,34 @@ def _axis(name, values, *, lo=None, hi=None, positive=False, nonneg=False):
     return np.ascontiguousarray(a)
 
 
-def _wall_axis(wall):
+def _wall_axis(wall, mu_w):
+    """The wall axis: ``(names, mu_w)``, one entry per Coulomb friction value.
+
+    ``"coulomb"`` in ``wall`` stands for one entry per value of ``mu_w`` (the μ_w axis);
+    the other walls have ``mu_w`` NaN.
+    """
     if isinstance(wall, str):
-        wall = list(WALLS) if wall == "both" else [wall]
+        wall = ["rough", "no-slip"] if wall == "both" else [wall]
     names = list(wall)
     if not names:
         raise ValueError("wall must not be empty")
     for w in names:
         if w not in WALLS:
-            raise ValueError(f"wall must be 'rough', 'no-slip', 'both' or a list of them, got {w!r}")
-    return names
+            raise ValueError("wall must be 'rough', 'no-slip', 'coulomb', 'both' or a list of "
+                             f"them, got {w!r}")
+    if "coulomb" not in names:
+        if mu_w is not None:
+            raise ValueError("mu_w is the friction of a Coulomb wall: put 'coulomb' in wall")
+        return names, [math.nan] * len(names)
+    if mu_w is None:
+        raise ValueError("wall 'coulomb' needs mu_w (a value or an array: the mu_w axis)")
+    values = [float(x) for x in _axis("mu_w", mu_w, nonneg=True)]
+    out_names, out_mu = [], []
+    for w in names:
+        for m in (values if w == "coulomb" else [math.nan]):
+            out_names.append(w)
+            out_mu.append(m)
+    return out_names, out_mu
 
 
 def _rtols(rtol, walls):
@@ -182,7 +198,7 @@ def _rtols(rtol, walls):
         return {"rtol_rough": api.DEFAULT_RTOL_ROUGH, "rtol_noslip": api.DEFAULT_RTOL}
     from ._validate import check_rtol
 
-    if "rough" in walls:
+    if "rough" in walls or "coulomb" in walls:
         check_rtol(rtol, lo=1e-11, hi=1e-3)
     if "no-slip" in walls:
         check_rtol(rtol, lo=1e-13, hi=1e-3)
@@ -201,7 +217,7 @@ def _threads(threads):
 
 
 def _auto_chunk(walls, threads, n_points):
-    cost = np.mean([COST_ROUGH if w == "rough" else COST_NOSLIP for w in walls])
+    cost = np.mean([COST_NOSLIP if w == "no-slip" else COST_ROUGH for w in walls])
     cs = int(CHUNK_SECONDS * threads / cost)
     return int(min(max(cs, MIN_CHUNK * threads), MAX_CHUNK, n_points))
 
@@ -209,9 +225,10 @@ def _auto_chunk(walls, threads, n_points):
 class _Spec:
     """The validated grid and settings of a sweep (what a resume must match)."""
 
-    def __init__(self, axes, walls, settings, chunk_size):
+    def __init__(self, axes, walls, mu_w, settings, chunk_size):
         self.axes = axes
         self.walls = walls
+        self.mu_w = np.array(mu_w, dtype=float)
         self.settings = settings
         self.shape = tuple(len(axes[c]) for c in INPUT_COLUMNS[:4]) + (len(walls),)
         self.n_points = int(np.prod(self.shape))
@@ -221,13 +238,15 @@ class _Spec:
 
     def identity(self):
         return {"axes": {**{c: [float(x) for x in self.axes[c]] for c in INPUT_COLUMNS[:4]},
-                         "wall": list(self.walls)},
+                         "wall": list(self.walls),
+                         "mu_w": [None if math.isnan(m) else float(m) for m in self.mu_w]},
                 "shape": list(self.shape), "settings": dict(self.settings)}
 
     @classmethod
     def from_manifest(cls, m):
         axes = {c: np.array(m["axes"][c], dtype=float) for c in INPUT_COLUMNS[:4]}
-        return cls(axes, list(m["axes"]["wall"]), dict(m["settings"]), m["chunk_size"])
+        mu_w = [math.nan if x is None else x for x in m["axes"]["mu_w"]]
+        return cls(axes, list(m["axes"]["wall"]), mu_w, dict(m["settings"]), m["chunk_size"])
 
     def rows(self, k):
         start = k * self.chunk_size
@@ -239,12 +258,13 @@ class _Spec:
         cols = {c: np.ascontiguousarray(self.axes[c][sub[i]]) for i, c in
                 enumerate(INPUT_COLUMNS[:4])}
         cols["wall"] = np.ascontiguousarray(self.wall_codes[sub[4]])
+        cols["mu_w"] = np.ascontiguousarray(self.mu_w[sub[4]])
         return cols
 
     def payload(self):
         """What a Dask task needs (plain data)."""
-        return {"axes": self.axes, "walls": self.walls, "settings": self.settings,
-                "chunk_size": self.chunk_size}
+        return {"axes": self.axes, "walls": self.walls, "mu_w": list(self.mu_w),
+                "settings": self.settings, "chunk_size": self.chunk_size}
 
 
 # ----------------------------------------------------------------------- compute
@@ -261,7 +281,8 @@ def _compute_rows(spec, start, stop, threads):
     a_r = ks.SOLVE_ROUGH.address()
     with numba_threads(threads):
         ks.solve_points(a_ns, a_r, cols["theta_deg"], cols["mu_s"], cols["mu_2"],
-                        cols["I0"], cols["wall"], s["half_width"], s["diameter"], s["g"],
+                        cols["I0"], cols["wall"], cols["mu_w"], s["half_width"],
+                        s["diameter"], s["g"],
                         s["rtol_rough"], s["rtol_noslip"], mz.DEFAULT_CFG, fo, io, threads)
     rows = np.empty(n, dtype=_ROW_DTYPE)
     for j, c in enumerate(FLOAT_COLUMNS):
@@ -273,7 +294,8 @@ def _compute_rows(spec, start, stop, threads):
 
 def _dask_chunk(payload, k, threads):
     """A Dask task: chunk ``k`` of the sweep described by ``payload``."""
-    spec = _Spec(payload["axes"], payload["walls"], payload["settings"], payload["chunk_size"])
+    spec = _Spec(payload["axes"], payload["walls"], payload["mu_w"], payload["settings"],
+                 payload["chunk_size"])
     start, stop = spec.rows(k)
     return k, _compute_rows(spec, start, stop, threads)
 
@@ -461,7 +483,7 @@ def _assemble(spec, chunks, path=None):
         for c in FLOAT_COLUMNS + INT_COLUMNS:
             res[c][start:stop] = rows[c]
     res.axes = {**{c: spec.axes[c].copy() for c in INPUT_COLUMNS[:4]},
-                "wall": np.array(spec.walls)}
+                "wall": np.array(spec.walls), "mu_w": spec.mu_w.copy()}
     res.shape = spec.shape
     res.settings = dict(spec.settings)
     res.chunk_size = spec.chunk_size
@@ -498,9 +520,9 @@ def load_sweep(path):
 # ----------------------------------------------------------------------- driver
 
 
-def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=0.05,
-          diameter=0.5e-3, g=9.81, rtol=None, out=None, resume=False, threads=None,
-          chunk_size=None, progress=True, client=None):
+def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", mu_w=None,
+          half_width=0.05, diameter=0.5e-3, g=9.81, rtol=None, out=None, resume=False,
+          threads=None, chunk_size=None, progress=True, client=None):
     """solve_channel scalars over the grid θ × μs × μ2 × I0 × wall (Jop law, Eq. 31).
 
     Parameters
@@ -509,12 +531,15 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
         The axes of the grid (each a scalar or a 1-D array).  Every point gets a row: a
         combination with ``mu_2 <= mu_s`` has status "invalid", a slope outside
         ``(μs, μ2)`` "no_steady_flow", a numerical failure "failed" (never an exception).
-    wall : {"rough", "no-slip", "both"} or sequence of them
+    wall : {"rough", "no-slip", "coulomb", "both"} or sequence of them
+        The wall axis; ``"coulomb"`` contributes one entry per value of ``mu_w``.
+    mu_w : float or array_like, optional
+        The Coulomb walls' friction (the μ_w axis); needed with ``"coulomb"`` only.
     half_width, diameter, g : float
         a [m], d [m], gravity [m/s²], as for :func:`~granflow_fast.solve_channel`.
     rtol : float, optional
-        As ``solve_channel(rtol=...)``; default as there: 1e-10 no-slip, 1e-7 for the rough
-        wall (1e-9 within 1e-3 of μ2).
+        As ``solve_channel(rtol=...)``; default as there: 1e-10 no-slip, 5e-9 for the rough
+        and Coulomb walls.
     out : path, optional
         Output directory, written chunk by chunk (see the module docstring).  Without it
         the table is only returned.
@@ -538,7 +563,8 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
     -------
     SweepResult
         Column -> numpy array (:data:`COLUMNS`): ``theta_deg``, ``mu_s``, ``mu_2``, ``I0``,
-        ``wall`` (0 rough, 1 no-slip), ``status`` (:data:`STATUS`), ``kernel_status``, and
+        ``wall`` (0 rough, 1 no-slip, 2 coulomb), ``mu_w`` (NaN but for Coulomb walls),
+        ``status`` (:data:`STATUS`), ``kernel_status``, and
         the solve_channel scalars (``H_star``, ``psi_star``, ``B_max_at_H_star``,
         ``h_bagnold``, ``L_theta``, ``surface_slope``, ``v_max``, ``q``, ``q_paper``,
         ``h_max``, ``w_wall_surface``, ``nfev``, ...), equal bit for bit to those of
@@ -550,7 +576,7 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
         "mu_2": _axis("mu_2", mu_2, positive=True),
         "I0": _axis("I0", I0, positive=True),
     }
-    walls = _wall_axis(wall)
+    walls, mu_w_axis = _wall_axis(wall, mu_w)
     settings = {"half_width": check_number("half_width", half_width, positive=True),
                 "diameter": check_number("diameter", diameter, positive=True),
                 "g": check_number("g", g, positive=True), **_rtols(rtol, walls)}
@@ -572,7 +598,7 @@ def sweep(theta_deg, *, mu_s=0.38, mu_2=0.64, I0=0.28, wall="rough", half_width=
             raise ValueError(f"{root} was written with chunk_size={stored_cs}, not {chunk_size}")
     cs = stored_cs or (int(chunk_size) if chunk_size is not None
                        else _auto_chunk(walls, threads, n_points))
-    spec = _Spec(axes, walls, settings, cs)
+    spec = _Spec(axes, walls, mu_w_axis, settings, cs)
     # everything is validated: only now touch the disk
     store = (_MemoryStore(spec) if root is None
              else _Store(root, spec, resume, threads, client is not None))

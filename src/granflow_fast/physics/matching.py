@@ -99,8 +99,12 @@ G_ATOL_WQ = 7
 G_FIRST_STEP = 8
 G_NEWTON_MAX = 9
 G_OUTER_MAX_STEPS = 10
-N_CFG = 11
+G_MU_W = 11          # the wall's friction μ_w (Sect. 4.2.2); inf: the rough wall
+N_CFG = 12
 
+#: Physics outcome: the march reaches ln(h/h_B) = Z_SPAN with v > 0, the flowing zone has no
+#: finite depth (a weak Coulomb wall).
+NO_FINITE_DEPTH = 2
 SHOOT_FAILED = -20
 NO_TANGENCY = -21
 OUTER_FAILED = -22
@@ -158,7 +162,8 @@ S_QMAX = 6
 S_VSW = 7
 S_ETA_END = 8   # η_t of the last line (v = 0), from its shooting
 S_YW_END = 9    # Y_w = y_t/a there, from the march (its derivative, integrated)
-N_SCALARS = 10
+S_DELTA_B = 10  # δ of the line from h_B that meets the wall (0 but for weak Coulomb walls)
+N_SCALARS = 11
 # Slots of the integer outputs of solve_rough (besides the counters).
 K_STEPS_A = 0
 K_STEPS_B = 1
@@ -169,7 +174,7 @@ N_STEPS_INFO = 5
 
 DEFAULT_CFG = np.array([ACCEPT, CURVATURE_SAFETY, SWITCH_REACH, SWITCH_FIRST, SWITCH_SHRINK,
                         ATOL_Z, ATOL_PSI, ATOL_WQ, FIRST_STEP_FACTOR, NEWTON_MAX,
-                        OUTER_MAX_STEPS], dtype=np.float64)
+                        OUTER_MAX_STEPS, math.inf], dtype=np.float64)
 
 Matching = namedtuple("Matching", "xi_t shoot shoot_many rhs_a rhs_b part_a part_b "
                                   "solve_rough workspaces")
@@ -191,8 +196,9 @@ def make_matching(K, T=None):
 
     @njit(cache=False, error_model="numpy")
     def xi_t(delta, v, tan_theta, p, rtol, tw, out):
-        """Trace the line ``β = β*(v) - δ`` (``out``: :mod:`.tangency` slots); a status."""
-        return trace(tan_theta, delta, v, p, rtol, tw, out)
+        """Trace the line ``β = β*(v) - δ`` to a rough wall (``out``: :mod:`.tangency`
+        slots); a status."""
+        return trace(tan_theta, delta, v, p, rtol, math.inf, tw, out)
 
     @njit(cache=False, error_model="numpy", inline="always")
     def _residual(z, out):
@@ -258,9 +264,9 @@ def make_matching(K, T=None):
         res[R_ETA_V] = 0.0
 
     @njit(cache=False, error_model="numpy")
-    def _trace_counted(delta, v, tan_theta, p, rtol, tw, out, counters):
+    def _trace_counted(delta, v, tan_theta, p, rtol, tw, out, counters, cfg):
         out[tg.NFEV] = 0.0
-        st = trace(tan_theta, delta, v, p, rtol, tw, out)
+        st = trace(tan_theta, delta, v, p, rtol, cfg[G_MU_W], tw, out)
         counters[C_TRACE] += 1
         counters[C_NFEV] += int(out[tg.NFEV])
         return st
@@ -275,7 +281,12 @@ def make_matching(K, T=None):
         counters[C_SHOOT] += 1
         if model[M_N] > 0.0 and z == model[M_Z] and v == model[M_V]:
             return ch.OK  # the last root: res still holds it
-        d_min = max(0.0, beta_star(v, tan_theta, p) - beta_max(v, tan_theta, p))
+        # β < β_max (Eq. 25); a rough wall also needs δ >= 0 (a line with β > β* turns back
+        # before it can be tangent), a Coulomb wall does not: such a line may meet the wall
+        # at α_w < π/2 before it turns back (the start of the zone, docs/paper-notes.md §10)
+        d_min = beta_star(v, tan_theta, p) - beta_max(v, tan_theta, p)
+        if math.isinf(cfg[G_MU_W]):
+            d_min = max(0.0, d_min)
         lo = d_min
         hi = math.inf
         r_lo = math.nan
@@ -287,12 +298,18 @@ def make_matching(K, T=None):
         d_prev = math.nan
         gd_prev = math.nan
         for it in range(int(cfg[G_NEWTON_MAX])):
-            st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters)
+            st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters, cfg)
             if st != ch.OK:
+                if hi < math.inf and d < hi:
+                    # a line that turns back before the wall (δ too small): towards hi
+                    lo = d
+                    d = 0.5 * (d + hi)
+                    continue
                 break
             r = _residual(z, out)
-            if d == 0.0:
+            if d == 0.0 and out[tg.KIND] == ch.REACHED_SURFACE:
                 # the surface line (∂r/∂δ = -∞): the root is 0, or above it
+                lo = 0.0
                 if r <= 0.0:
                     if r > -START_SLACK * rtol:
                         _settle_surface(out, res)
@@ -343,11 +360,11 @@ def make_matching(K, T=None):
             # line too close to β_max may exhaust the step limit: back off tenfold)
             bs = beta_star(v, tan_theta, p)
             eps = 0.0 if d_min == 0.0 else 1e-12 * max(1.0, abs(bs))
-            st = _trace_counted(d_min + eps, v, tan_theta, p, rtol, tw, out, counters)
+            st = _trace_counted(d_min + eps, v, tan_theta, p, rtol, tw, out, counters, cfg)
             k = 0
             while st != ch.OK and k < 30:
                 eps = 10.0 * eps if eps > 0.0 else 1e-12 * max(1.0, abs(bs))
-                st = _trace_counted(d_min + eps, v, tan_theta, p, rtol, tw, out, counters)
+                st = _trace_counted(d_min + eps, v, tan_theta, p, rtol, tw, out, counters, cfg)
                 k += 1
             if st != ch.OK:
                 counters[C_STATUS] = SHOOT_FAILED
@@ -365,7 +382,7 @@ def make_matching(K, T=None):
             k = 0
             while True:
                 hi = lo + step
-                st = _trace_counted(hi, v, tan_theta, p, rtol, tw, out, counters)
+                st = _trace_counted(hi, v, tan_theta, p, rtol, tw, out, counters, cfg)
                 if st == ch.OK:
                     r_hi = _residual(z, out)
                     if r_hi < 0.0:
@@ -382,7 +399,7 @@ def make_matching(K, T=None):
             d = (lo * r_hi - hi * r_lo) / (r_hi - r_lo)
             if not (lo < d < hi):
                 d = 0.5 * (lo + hi)
-            st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters)
+            st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters, cfg)
             if st != ch.OK:
                 counters[C_STATUS] = SHOOT_FAILED
                 return SHOOT_FAILED
@@ -528,21 +545,48 @@ def make_matching(K, T=None):
         if st != ch.OK:
             return st, scalars, counters, steps, prof[:0]
         scalars[S_VSTAR] = v0
-        # the Bagnold line (δ = 0) from the fixed point: z_B and the start of the march
-        st = _trace_counted(0.0, v0, tan_theta, p, rtol_in, tw, out, counters)
+        # the Bagnold line (δ = 0) from the fixed point, to the surface: z_B (its line reaches
+        # the surface at the wall) and the start of the march
+        out[tg.NFEV] = 0.0
+        st = trace(tan_theta, 0.0, v0, p, rtol_in, math.inf, tw, out)
+        counters[C_TRACE] += 1
+        counters[C_NFEV] += int(out[tg.NFEV])
         if st != ch.OK or out[tg.KIND] != ch.REACHED_SURFACE:
             return ch.TRACE_FAILED, scalars, counters, steps, prof[:0]
         z_B = -math.log(out[tg.XI])
         scalars[S_ZB] = z_B
         scalars[S_XIS] = out[tg.XI]
         scalars[S_AB] = out[tg.AREA]
+        scalars[S_DELTA_B] = 0.0
+        a_B = out[tg.AREA]
         _settle_surface(out, res)
         _remember(z_B, v0, 0.0, res, model)
         y = np.array([math.log(v0), 0.0, 0.0, 0.0])
+        if not math.isinf(cfg[G_MU_W]):
+            # a Coulomb wall: the line from h_B that meets it is the Bagnold line only if the
+            # wall holds that line all the way to the corner (paper-notes §10); otherwise
+            # shoot for the line from h_B that meets the wall below the surface (δ_B < 0)
+            out[tg.NFEV] = 0.0
+            st = trace(tan_theta, 0.0, v0, p, rtol_in, cfg[G_MU_W], tw, out)
+            counters[C_TRACE] += 1
+            counters[C_NFEV] += int(out[tg.NFEV])
+            if st != ch.OK or out[tg.KIND] != ch.REACHED_SURFACE:
+                model[M_N] = 0.0
+                st = shoot(v0, z_B, tan_theta, p, rtol_in, tw, out, res, model, counters, cfg)
+                if st != ch.OK:
+                    return st, scalars, counters, steps, prof[:0]
+                y[3] = math.exp(z_B) * res[R_ETA]
+            scalars[S_DELTA_B] = res[R_DELTA]
         w_scale = v0 * math.exp(1.5 * z_B)
-        q_scale = w_scale * out[tg.AREA] * math.exp(2.0 * z_B)
+        q_scale = w_scale * a_B * math.exp(2.0 * z_B)
+        # Y_w rides along uncontrolled, but for a Coulomb wall with μ_w < μ(I -> ∞): there
+        # the lines' ends pass from α_w < π/2 to the tangency where μ(I) = μ_w along the
+        # march, and η_t(z) has a square-root point that the steps must resolve
+        atol_y = tg.ATOL_OFF
+        if cfg[G_MU_W] < K.mu_surface(p):
+            atol_y = rtol * cfg[G_ATOL_Z] * math.exp(z_B)
         atol = np.array([rtol * cfg[G_ATOL_PSI], rtol * cfg[G_ATOL_WQ] * w_scale,
-                         rtol * cfg[G_ATOL_WQ] * q_scale, tg.ATOL_OFF])
+                         rtol * cfg[G_ATOL_WQ] * q_scale, atol_y])
         direction = np.array([-1.0])
         terminal = np.array([1], dtype=np.int64)
         psi_sw = np.array([math.log(cfg[G_FIRST] * v0)])
@@ -574,6 +618,9 @@ def make_matching(K, T=None):
                 m -= 1  # the restart point is the next part's first row
             steps[K_STEPS_A] += ns
             steps[K_REJ_A] += ws_a.info_i[3]
+            if sa == 0:
+                # ln(h/h_B) = Z_SPAN reached with v > 0: no finite h_max (a weak wall)
+                return NO_FINITE_DEPTH, scalars, counters, steps, prof[:m]
             if sa != 1:
                 st = OUTER_FAILED if counters[C_STATUS] == 0 else counters[C_STATUS]
                 return st, scalars, counters, steps, prof[:m]
@@ -598,7 +645,7 @@ def make_matching(K, T=None):
         scalars[S_VSW] = v
         # part B, in s = sqrt(v) from sqrt(v_sw) to 0
         yb = np.array([z, y[1], y[2], y[3]])
-        atol_b = np.array([rtol * cfg[G_ATOL_Z], atol[1], atol[2], tg.ATOL_OFF])
+        atol_b = np.array([rtol * cfg[G_ATOL_Z], atol[1], atol[2], atol_y])
         s_sw = math.sqrt(v)
         hb = h * abs(k) / (2.0 * s_sw)
         if dense:

@@ -1,4 +1,4 @@
-"""Compiled sweep over (θ, μs, μ2, I0, wall) points: the solve_channel scalars per point.
+"""Compiled sweep over (θ, μs, μ2, I0, wall, μ_w) points: the solve_channel scalars per point.
 
 Each point is independent (its own workspaces, no shared state), so the numbers do not
 depend on the thread count, the chunking or the order in which the threads take the
@@ -38,13 +38,17 @@ INVARIANT_VIOLATED = -30
 #: Float columns written by the kernel, in this order.
 FLOAT_COLUMNS = ("tan_theta", "H_star", "psi_star", "B_max_at_H_star", "h_bagnold",
                  "h_bagnold_over_a", "L_theta", "surface_slope", "v_max", "q", "q_paper",
-                 "h_max", "h_max_over_a", "w_wall_surface", "Lambda_mu_s")
+                 "h_max", "h_max_over_a", "w_wall_surface", "Lambda_mu_s", "Q", "h_wall")
 #: Integer columns written by the kernel, in this order.
 INT_COLUMNS = ("status", "kernel_status", "nfev", "n_outer_steps", "n_shootings", "n_traces")
 NF = len(FLOAT_COLUMNS)
 NI = len(INT_COLUMNS)
 (F_TAN, F_H, F_PSI, F_BM, F_HB, F_HBA, F_L, F_SLOPE, F_VMAX, F_Q, F_QP, F_HMAX, F_HMAXA,
- F_WW, F_LAM) = range(NF)
+ F_WW, F_LAM, F_QTOT, F_HWALL) = range(NF)
+#: Wall codes of the ``wall`` input column.
+W_ROUGH = 0
+W_NOSLIP = 1
+W_COULOMB = 2
 I_STATUS, I_KSTATUS, I_NFEV, I_NOUTER, I_NSHOOT, I_NTRACE = range(NI)
 
 _arr = types.float64[::1]
@@ -73,14 +77,17 @@ def lambda_eq14(R):
 
 
 @njit(cache=True, error_model="numpy")
-def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d, g,
+def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, mu_w, a, d, g,
                 rtol, cfg, fo, io):
     """One point: writes the row ``fo`` (NF floats) and ``io`` (NI ints).
 
-    ``rtol`` is the tolerance of the point's wall type (the rough-wall march's tolerance,
-    whose traces run at ``matching.INNER_RTOL_FACTOR`` times it, or the no-slip one), and
-    ``cfg`` the rough-wall settings (``matching.DEFAULT_CFG``), as ``solve_channel`` uses them.
+    ``wall`` is a wall code (``W_ROUGH``, ``W_NOSLIP``, ``W_COULOMB`` with friction
+    ``mu_w``).  ``rtol`` is the tolerance of the point's wall type (the rough-wall march's
+    tolerance, whose traces run at ``matching.INNER_RTOL_FACTOR`` times it, or the no-slip
+    one), and ``cfg`` the rough-wall settings (``matching.DEFAULT_CFG``), as
+    ``solve_channel`` uses them.
     """
+    rough = wall != W_NOSLIP
     nan = math.nan
     for k in range(NF):
         fo[k] = nan
@@ -94,6 +101,11 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     if not mu_s < tan_theta < mu_2:
         io[I_STATUS] = ST_NO_STEADY_FLOW
         io[I_KSTATUS] = ch.NO_STEADY_FLOW
+        return
+    if wall == W_COULOMB and mu_w == 0.0:
+        # a frictionless wall holds no shear: no finite depth (as api.solve_channel)
+        io[I_STATUS] = ST_NO_STEADY_FLOW
+        io[I_KSTATUS] = mz.NO_FINITE_DEPTH
         return
     p = np.empty(4)
     p[0] = 0.0  # KIND_JOP
@@ -130,8 +142,13 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     if not rough:
         fo[F_VMAX] = v_max
         fo[F_Q] = q
+        fo[F_QTOT] = 2.0 * a * q
+        fo[F_HWALL] = 0.0
         io[I_STATUS] = ST_OK
         return
+    if wall == W_COULOMB:
+        cfg = cfg.copy()
+        cfg[mz.G_MU_W] = mu_w
     st, sc, cn, steps, prof = _call_rough(
         addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False, cfg))
     io[I_NOUTER] = steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]
@@ -139,7 +156,10 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     io[I_NSHOOT] = cn[mz.C_SHOOT]
     io[I_NTRACE] = cn[mz.C_TRACE]
     if st != ch.OK:
-        io[I_STATUS] = ST_FAILED
+        # no partial numbers: the Bagnold columns go back to NaN (as api.solve_channel)
+        for k in range(1, NF):
+            fo[k] = nan
+        io[I_STATUS] = ST_NO_STEADY_FLOW if st == mz.NO_FINITE_DEPTH else ST_FAILED
         io[I_KSTATUS] = st
         return
     v0 = sc[mz.S_VSTAR]
@@ -155,17 +175,20 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
     fo[F_HMAX] = h_max
     fo[F_HMAXA] = h_max / a
     fo[F_WW] = w_wall
+    fo[F_QTOT] = 2.0 * a * q
+    fo[F_HWALL] = a * sc[mz.S_YW_END]
     R = tan_theta / mu_s if mu_s > 0 else math.inf
     fo[F_LAM] = lambda_eq14(R)
     io[I_STATUS] = ST_OK
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d, g,
+def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, mu_w, a, d, g,
                  rtol_rough, rtol_noslip, cfg, fout, iout, nt):
     """Solve every point ``k`` of the 1-D input arrays into rows ``fout[k]``, ``iout[k]``.
 
-    ``wall[k]`` is 0 (rough) or 1 (no-slip).  ``nt`` worker lanes (the thread count:
+    ``wall[k]`` is a wall code (``W_ROUGH``, ``W_NOSLIP``, ``W_COULOMB``), ``mu_w[k]`` the
+    Coulomb wall's friction (ignored for the others).  ``nt`` worker lanes (the thread count:
     ``numba.get_num_threads()`` inside the kernel would embed an address and defeat the
     cache) share a work counter.
     """
@@ -176,6 +199,7 @@ def solve_points(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, a, d,
             k = fetch_add(counter, 0, 1)
             if k >= n:
                 break
-            rough = wall[k] == 0
-            solve_point(addr_noslip, addr_rough, theta_deg[k], mu_s[k], mu_2[k], I0[k], rough,
-                        a, d, g, rtol_rough if rough else rtol_noslip, cfg, fout[k], iout[k])
+            w = wall[k]
+            solve_point(addr_noslip, addr_rough, theta_deg[k], mu_s[k], mu_2[k], I0[k], w,
+                        mu_w[k], a, d, g, rtol_noslip if w == W_NOSLIP else rtol_rough, cfg,
+                        fout[k], iout[k])

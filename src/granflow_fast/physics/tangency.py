@@ -145,7 +145,7 @@ def make_tangency(K):
         return D, D_d, D_v, f_d
 
     @njit(cache=False, error_model="numpy")
-    def rhs1(w, y, dydt, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
+    def rhs1(w, y, dydt, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H, mu_w):
         # The first integral (Eqs. 26-27) in w = sqrt(1 - η) from the axis, and its
         # sensitivities: dξ/dw = 2f/sqrt(D (g + f)), dA/dw = 2 w ξ.  (Divisions are few and
         # shared: they dominate the cost of this right-hand side.)
@@ -180,17 +180,28 @@ def make_tangency(K):
         dydt[3] = 2.0 * w * y[2]
         dydt[4] = 2.0 * f_v * isq - inv3 * (D_v * gf + D * (g_v + f_v))
 
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _wall_angle(mu, mu_w):
+        # S = sqrt(μ² - μ_w²)₊ = μ cos α_w, α_w = arcsin(min(μ_w/μ, 1)) (Sect. 4.2.2)
+        s2 = mu * mu - mu_w * mu_w
+        return math.sqrt(s2) if s2 > 0.0 else 0.0
+
     @njit(cache=False, error_model="numpy")
-    def ev_f1(w, y, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
-        # F/H: 0 at the tangency (α = π/2)
+    def ev_end1(w, y, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H, mu_w):
+        # the end of the line at the wall, cos α = cos α_w: f/η - μ cos α_w (f/η = μ cos α);
+        # the tangency f = 0 for a rough wall (μ_w = inf)
         eta = 1.0 - w * w
         se = math.sqrt(eta)
-        return c0 + eta * tan_theta + 2.0 * beta * eta * se * Jn_I(I_ref(p) * v / se, p)
+        I = I_ref(p) * v / se
+        fe = c0 / eta + tan_theta + 2.0 * beta * se * Jn_I(I, p)
+        if math.isinf(mu_w):
+            return fe
+        return fe - _wall_angle(mu_I(I, p), mu_w)
 
-    phase1 = make_solver(rhs1, events=(ev_f1,), inplace=True)
+    phase1 = make_solver(rhs1, events=(ev_end1,), inplace=True)
 
     @njit(cache=False, error_model="numpy")
-    def rhs2(u, y, dydt, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
+    def rhs2(u, y, dydt, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H, mu_w):
         # dξ/du = -2u f/G, dA/du = -2u ξ and their sensitivities (module docstring)
         if u == 0.0:
             for i in range(N_STATE):
@@ -213,13 +224,21 @@ def make_tangency(K):
         dydt[4] = common * (ge * fe_v - fe * d * Ir * iu)
 
     @njit(cache=False, error_model="numpy")
-    def ev_f(u, y, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H):
-        # F/H = u² f: 0 at the tangency (α = π/2)
+    def ev_end2(u, y, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H, mu_w):
+        # as ev_end1, in u = sqrt(η); at the surface (u = 0) its limit
         if u == 0.0:
-            return c0
-        return c0 + u * u * tan_theta + 2.0 * beta * u * u * u * Jn_I(I_ref(p) * v / u, p)
+            if c0 != 0.0:
+                return -math.inf if c0 < 0.0 else math.inf
+            if math.isinf(mu_w):
+                return tan_theta
+            return tan_theta - _wall_angle(K.mu_surface(p), mu_w)
+        I = I_ref(p) * v / u
+        fe = c0 / (u * u) + tan_theta + 2.0 * beta * u * Jn_I(I, p)
+        if math.isinf(mu_w):
+            return fe
+        return fe - _wall_angle(mu_I(I, p), mu_w)
 
-    phase2 = make_solver(rhs2, events=(ev_f,), inplace=True)
+    phase2 = make_solver(rhs2, events=(ev_end2,), inplace=True)
 
     @njit(cache=False, error_model="numpy")
     def workspaces():
@@ -241,14 +260,30 @@ def make_tangency(K):
         out[KIND] = kind
 
     @njit(cache=False, error_model="numpy", inline="always")
-    def _df_deta(eta, I, beta, tan_theta, p):
-        # ∂f/∂η at fixed parameters, f = c0 + η tanθ + 2β η^{3/2} Jn(I), I ∝ η^{-1/2}
+    def _end_shift(eta, I_v, I, beta, tan_theta, p, Ir, mu_w, dc0_dd, dc0_dv, db_dv):
+        # At the end E = f/η - μ cos α_w = 0: (∂E/∂δ, ∂E/∂v, ∂E/∂η) at fixed parameters, with
+        # I_v = ∂I/∂v (f = c0 + η tanθ + 2β η^{3/2} Jn(I), I ∝ η^{-1/2})
+        m, d, d2, Jn, dJ = law_all(I, p)
         se = math.sqrt(eta)
-        return tan_theta + 2.0 * beta * se * (1.5 * Jn_I(I, p) - 0.5 * I * dJn_I(I, p))
+        e32 = eta * se
+        f_d = dc0_dd - 2.0 * e32 * Jn
+        f_v = dc0_dv + 2.0 * e32 * Jn * db_dv + 2.0 * beta * eta * Ir * dJ
+        f_eta = tan_theta + 2.0 * beta * se * (1.5 * Jn - 0.5 * I * dJ)
+        S = 0.0 if math.isinf(mu_w) else _wall_angle(m, mu_w)
+        S_v = 0.0
+        S_eta = 0.0
+        if S > 0.0:
+            S_v = m * d * I_v / S
+            S_eta = -m * d * 0.5 * I / (eta * S)
+        return f_d / eta, f_v / eta - S_v, (f_eta - S) / eta - S_eta
 
     @njit(cache=False, error_model="numpy")
-    def trace(tan_theta, delta, v, p, rtol, tw, out):
-        """Trace the line ``(δ, v)`` to its wall tangency, with the sensitivities.
+    def trace(tan_theta, delta, v, p, rtol, mu_w, tw, out):
+        """Trace the line ``(δ, v)`` to the wall, with the sensitivities.
+
+        The line ends where it meets a wall of friction ``mu_w`` (Sect. 4.2.2): where
+        ``α = α_w = arcsin(min(μ_w/μ(I), 1))``, the tangency ``α = π/2`` for a rough wall
+        (``mu_w = inf``) or wherever ``μ(I) <= μ_w``.
 
         Writes the ``out`` slots (``XI`` ... ``KIND``; ``NFEV`` is accumulated) and returns
         a status: ``ch.OK``, ``ch.DOES_NOT_RISE`` (``β >= β_max``, Eq. 25) or
@@ -265,7 +300,7 @@ def make_tangency(K):
         Jn_H = Jn_I(I_H, p)
         c0 = 2.0 * Jn_H * delta
         args = (tan_theta, beta, v, c0, mu_I(I_H, p), p, dbeta_star(v, tan_theta, p),
-                2.0 * Jn_H, 2.0 * Ir * dJn_I(I_H, p) * delta, dmu_I(I_H, p))
+                2.0 * Jn_H, 2.0 * Ir * dJn_I(I_H, p) * delta, dmu_I(I_H, p), mu_w)
         for i in range(N_CONTROLLED):
             tw.atol[i] = rtol * ATOL_FACTOR * NORM
         for i in range(N_STATE):
@@ -277,17 +312,14 @@ def make_tangency(K):
         out[NFEV] += nfev
         y = tw.ws1.y
         if st == 1:
-            # tangency in phase 1: the event f = 0 moves by -(∂f/∂p)/(∂f/∂w) (f = 0 there)
+            # the end in phase 1: the event moves by dw = -E_p / (dE/dw), dE/dw = -2w ∂E/∂η
             w = w_end
             eta = 1.0 - w * w
             se = math.sqrt(eta)
-            I = I_H / se
-            f_w = -2.0 * w * _df_deta(eta, I, beta, tan_theta, p)
-            f_d = args[7] - 2.0 * eta * se * Jn_I(I, p)
-            f_v = (args[8] + 2.0 * eta * se * Jn_I(I, p) * args[6]
-                   + 2.0 * beta * eta * Ir * dJn_I(I, p))
-            w_d = -f_d / f_w
-            w_v = -f_v / f_w
+            E_d, E_v, E_eta = _end_shift(eta, Ir / se, I_H / se, beta, tan_theta, p, Ir, mu_w,
+                                         args[7], args[8], args[6])
+            w_d = E_d / (2.0 * w * E_eta)
+            w_v = E_v / (2.0 * w * E_eta)
             d1 = tw.dydt
             rhs1(w, y, d1, *args)
             out[NFEV] += 1
@@ -299,7 +331,7 @@ def make_tangency(K):
         # phase 2 from η = ETA_SWITCH (a fixed end: no event to move)
         for i in range(N_STATE):
             tw.y0[i] = y[i]
-        tw.terminal[0] = 1 if c0 != 0.0 else 0
+        tw.terminal[0] = 1
         st2, u_end, nfev2, _ = phase2.integrate(
             math.sqrt(ETA_SWITCH), 0.0, tw.y0, args, rtol * NORM, tw.atol, 0.0, math.inf,
             ch.MAX_STEPS, tw.direction, tw.terminal, ch.N_SUB, tw.ws2)
@@ -312,16 +344,12 @@ def make_tangency(K):
             return ch.OK
         if st2 != 1:
             return ch.TRACE_FAILED
-        # tangency in phase 2: the event u² f = 0 moves by -(∂f/∂p) / (∂f/∂u) (f = 0 there)
+        # the end in phase 2: the event moves by du = -E_p / (dE/du), dE/du = 2u ∂E/∂η
         u = u_end
-        I = Ir * v / u
-        Jn = Jn_I(I, p)
-        dJ = dJn_I(I, p)
-        fe_u = -2.0 * c0 / (u * u * u) + 2.0 * beta * (Jn - I * dJ)
-        fe_d = args[7] / (u * u) - 2.0 * u * Jn
-        fe_v = args[8] / (u * u) + 2.0 * u * Jn * args[6] + 2.0 * beta * Ir * dJ
-        u_d = -fe_d / fe_u
-        u_v = -fe_v / fe_u
+        E_d, E_v, E_eta = _end_shift(u * u, Ir / u, Ir * v / u, beta, tan_theta, p, Ir, mu_w,
+                                     args[7], args[8], args[6])
+        u_d = -E_d / (2.0 * u * E_eta)
+        u_v = -E_v / (2.0 * u * E_eta)
         d2 = tw.dydt
         rhs2(u, y, d2, *args)
         out[NFEV] += 1
@@ -338,6 +366,6 @@ _workspaces = BUILTIN.workspaces
 
 
 @njit(cache=True, error_model="numpy")
-def builtin_trace_tangency(tan_theta, delta, v, p, rtol, out):
+def builtin_trace_tangency(tan_theta, delta, v, p, rtol, out, mu_w=math.inf):
     """:func:`make_tangency`'s ``trace`` for the built-in laws (allocates its workspaces)."""
-    return _trace(tan_theta, delta, v, p, rtol, _workspaces(), out)
+    return _trace(tan_theta, delta, v, p, rtol, mu_w, _workspaces(), out)
