@@ -6,7 +6,8 @@ Checked here against facts that do not come from the Coulomb code path:
 * μ_w >= μ2 > μ(I) everywhere: the wall condition is the rough wall's, so every number is
   the rough solve's (the rough wall is tested against the quadrature reference);
 * h_max decreases as μ_w grows at fixed θ, towards the rough wall;
-* a wall too weak to hold the flow: ``no_steady_flow``, with a message, never a failure;
+* a frictionless wall: ``no_steady_flow``, with a message, never a failure; as μ_w -> 0
+  the depth follows the side-wall scaling μ_w h_max/W -> tanθ - μs;
 * Q = 2a q; the surface velocity is the closed form of the Bagnold zone and meets the axis
   profile and the wall slip at its ends; h_wall is where the last line meets the wall;
 * the solid fraction φ: velocities and fluxes scale by sqrt(φ) exactly, depths do not, and
@@ -66,12 +67,23 @@ def test_bagnold_zone_does_not_depend_on_the_wall(walls, rough):
         assert r.h_bagnold == rough.h_bagnold and r.H_star == rough.H_star
 
 
-@pytest.mark.parametrize("mu_w", [0.0, 0.01])
-def test_too_weak_a_wall_has_no_finite_depth(mu_w):
-    r = api.solve_channel(THETA, wall="coulomb", mu_w=mu_w)
+def test_frictionless_wall_has_no_finite_depth():
+    r = api.solve_channel(THETA, wall="coulomb", mu_w=0.0)
     assert r.status == "no_steady_flow"
     assert "finite" in r.message and "depth" in r.message
     assert math.isnan(r.h_max) and math.isnan(r.q)
+
+
+def test_weak_wall_limit_is_the_side_wall_scaling():
+    # μ_w -> 0: the wall carries the whole excess of the driving force over μs,
+    # μ_w h_max/W -> tanθ - μs (paper-notes §10): the Taberlet et al. scaling, exactly
+    t = math.tan(math.radians(THETA))
+    errs = []
+    for mu_w in (1e-2, 1e-3, 1e-4):
+        r = api.solve_channel(THETA, wall="coulomb", mu_w=mu_w, profiles=False)
+        assert r.status == "ok", r.message
+        errs.append(abs(mu_w * r.h_max / (2.0 * r.half_width) / (t - 0.38) - 1.0))
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 2e-4, errs
 
 
 def test_experiment_outputs(rough):
@@ -173,5 +185,19 @@ def test_sweep_weak_wall_row_is_no_steady_flow():
 
     sw = importlib.import_module("granflow_fast.sweep")
     r = gf.sweep(22.6, wall="coulomb", mu_w=[0.0, 0.01], progress=False)
-    assert np.all(r["status"] == sw.STATUS_CODES["no_steady_flow"])
-    assert np.all(np.isnan(r["h_max"]))
+    assert list(r["status"]) == [sw.STATUS_CODES["no_steady_flow"], sw.STATUS_CODES["ok"]]
+    assert np.isnan(r["h_max"][0]) and r["h_max"][1] > 0
+
+
+#: Known failures of the Coulomb engine (issue 14, open): slopes next to the start-regime
+#: boundary μ_w = sqrt(μ2² - tan²θ) (NO_TANGENCY, -21), and next to μs (OUTER_FAILED, -22).
+#: Measured on a 50-slope x 5-wall sweep: 18 of 250 points.  Strict: a fix makes them pass.
+KNOWN_FAILURES = [(31.04, 0.2), (29.234, 0.3), (26.159, 0.4), (20.833, 0.3)]
+
+
+@pytest.mark.xfail(strict=True, reason="issue 14: Coulomb engine fails near the regime "
+                                       "boundary and near mu_s (closing note)")
+@pytest.mark.parametrize("theta, mu_w", KNOWN_FAILURES)
+def test_known_failures(theta, mu_w):
+    r = api.solve_channel(theta, wall="coulomb", mu_w=mu_w, profiles=False)
+    assert r.status == "ok", r.message

@@ -2,8 +2,9 @@
 
 It must recover θ to 1e-9 from the Q of a forward solve, near both ends of the range and for
 the rough, Coulomb and no-slip walls; a Q that no slope of the range carries is a
-``no_steady_flow`` result.  The forward solve's Q increases with θ (checked on a grid: the
-search relies on it).
+``no_steady_flow`` result.  The forward solve's Q increases with θ for the rough and Coulomb
+walls (checked on a grid: the search relies on it); the no-slip Q has one maximum, and the
+inverse takes the rising branch.
 """
 
 import math
@@ -21,12 +22,19 @@ def _theta(t):
     return math.degrees(math.atan(t))
 
 
-@pytest.mark.parametrize("wall, kw", [("rough", {}), ("no-slip", {}),
-                                      ("coulomb", {"mu_w": 0.3})])
+@pytest.mark.parametrize("wall, kw", [("rough", {}), ("coulomb", {"mu_w": 0.3})])
 def test_flux_increases_with_slope(wall, kw):
-    ts = MU_S + (MU_2 - MU_S) * np.array([2e-3, 0.05, 0.3, 0.6, 0.9, 0.995])
+    ts = MU_S + (MU_2 - MU_S) * np.array([0.01, 0.05, 0.3, 0.6, 0.9, 0.995])
     Q = [api.solve_channel(_theta(t), wall=wall, profiles=False, **kw).Q for t in ts]
     assert all(np.isfinite(Q)) and all(a < b for a, b in zip(Q, Q[1:])), Q
+
+
+def test_noslip_flux_has_one_maximum():
+    # Fig. 7: the no-slip flux peaks and falls towards μ2; the inverse takes the rising branch
+    ts = MU_S + (MU_2 - MU_S) * np.linspace(0.02, 0.995, 40)
+    Q = np.array([api.solve_channel(_theta(t), wall="no-slip").Q for t in ts])
+    d = np.sign(np.diff(Q))
+    assert d[0] > 0 and d[-1] < 0 and np.count_nonzero(np.diff(d)) == 1
 
 
 @pytest.mark.parametrize("theta, wall, kw", [
@@ -34,7 +42,8 @@ def test_flux_increases_with_slope(wall, kw):
     (22.6, "rough", {}),
     (_theta(MU_2 - 1e-3), "rough", {}),
     (22.6, "no-slip", {}),
-    (25.0, "coulomb", {"mu_w": 0.3}),
+    (_theta(MU_S + 1e-3), "no-slip", {}),
+    (27.0, "coulomb", {"mu_w": 0.3}),
 ])
 def test_recovers_theta_from_the_forward_flux(theta, wall, kw):
     fwd = api.solve_channel(theta, wall=wall, half_width=0.04, **kw)

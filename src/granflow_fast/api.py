@@ -474,12 +474,12 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, mu_w, rtol, profiles, comm
                 n_fallbacks=int(cn[mz.C_FALLBACK]))
     nan = math.nan
     if st == mz.NO_FINITE_DEPTH:
+        # h_max/W ~ (tan θ - μs)/μ_w for a weak wall (paper-notes §10): beyond the march's span
         return res.ChannelResult(
-            status=res.NO_STEADY_FLOW, v_max=nan, q=nan, **work,
-            **{k: nan for k in bagnold}, **common,
-            message=(f"no finite flowing depth: the march in depth reaches h = "
-                     f"e^{mz.Z_SPAN:g} h_Bagnold with psi finite (the wall, mu_w = {mu_w:g}, "
-                     "is too weak to hold the flow)"))
+            status=res.FAILED, v_max=nan, q=nan, **work, **{k: nan for k in bagnold}, **common,
+            message=(f"the flowing zone is deeper than e^{mz.Z_SPAN:g} h_Bagnold, the span of "
+                     f"the march in depth (a wall this weak, mu_w = {mu_w:g}, holds a layer "
+                     "h_max/W ~ (tan(theta) - mu_s)/mu_w deep)"))
     if st != ch.OK:
         # no partial numbers: the Bagnold scalars of a failed rough solve are NaN too
         msg = KERNEL_MESSAGES.get(st, f"kernel status {st}")

@@ -169,7 +169,9 @@ def _cmd_solve(ns):
                   wall=ns.wall, mu_w=ns.mu_w, rtol=ns.rtol, solid_fraction=ns.solid_fraction,
                   layer_depth=ns.layer_depth)
         if ns.flux is not None:
-            r = api.solve_for_flux(ns.flux, **kw)
+            from .inverse import solve_for_flux
+
+            r = solve_for_flux(ns.flux, **kw)
         else:
             r = api.solve_channel(22.6 if ns.theta is None else ns.theta, **kw)
     except ValueError as exc:

@@ -58,8 +58,12 @@ def solve_for_flux(Q, *, law=None, wall="rough", mu_w=None, rtol=None, profiles=
 
     Notes
     -----
-    ``Q(θ)`` increases with the slope (tests/test_inverse.py checks it on a grid): it vanishes
-    as ``tan θ -> μs`` and grows without bound as ``tan θ -> μ2``.  The root is bracketed by
+    For the rough and Coulomb walls ``Q(θ)`` increases with the slope (tests/test_inverse.py
+    checks it on a grid): it vanishes as ``tan θ -> μs`` and grows without bound as
+    ``tan θ -> μ2``.  The no-slip flux rises to a maximum and falls towards μ2 (Fig. 7), so
+    a Q below the maximum is carried by two slopes: the search is then on the rising branch,
+    up to the maximum found by :func:`scipy.optimize.minimize_scalar`, and returns the gentler
+    slope.  The root is bracketed by
     the ends of the range and found by Brent's method on ``ln Q(θ) - ln Q`` in ``tan θ``, to
     ``XTOL_TAN``; the search runs without profiles, the final solve with ``profiles``.
     """
@@ -86,6 +90,9 @@ def solve_for_flux(Q, *, law=None, wall="rough", mu_w=None, rtol=None, profiles=
         f_lo = residual(t_lo)
         if f_lo > 0.0:
             return _no_slope(first, Q, f"the flux at the gentlest slope is {Q * math.exp(f_lo):.6g}")
+        if wall == "no-slip":
+            # the no-slip flux peaks and falls towards μ2 (Fig. 7): the rising branch
+            t_hi = _peak(residual, t_lo, t_hi)
         t_hi = _bracket(residual, t_lo, t_hi)
         if t_hi is None:
             return _no_slope(first, Q, "it exceeds the flux at the steepest slope solved")
@@ -93,6 +100,15 @@ def solve_for_flux(Q, *, law=None, wall="rough", mu_w=None, rtol=None, profiles=
     except _Stop as stop:
         return stop.result
     return api.solve_channel(math.degrees(math.atan(t)), profiles=profiles, **kw)
+
+
+def _peak(residual, t_lo, t_hi):
+    """The slope of the largest flux (the no-slip Q(θ) has one maximum below μ2)."""
+    from scipy.optimize import minimize_scalar
+
+    res_ = minimize_scalar(lambda t: -residual(t), bounds=(t_lo, t_hi), method="bounded",
+                           options={"xatol": 1e-10})
+    return float(res_.x)
 
 
 def _bracket(residual, t_lo, t_hi):

@@ -58,7 +58,8 @@ PENDING = -1
 KERNEL_MESSAGES = {
     0: "ok",
     1: "no steady flow: tan(theta) outside (mu_s, mu_2), or no fixed point B*(H) = 1/2",
-    mz.NO_FINITE_DEPTH: "no finite flowing depth: the Coulomb wall is too weak to hold the flow",
+    mz.NO_FINITE_DEPTH: ("no finite flowing depth (mu_w = 0), or one deeper than the march's "
+                         "span e^Z_SPAN h_Bagnold (a very weak Coulomb wall)"),
     **api.KERNEL_MESSAGES,
     ks.INVARIANT_VIOLATED: "invariant violated: Bagnold line shorter than its chord",
 }

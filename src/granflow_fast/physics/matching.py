@@ -102,8 +102,8 @@ G_OUTER_MAX_STEPS = 10
 G_MU_W = 11          # the wall's friction μ_w (Sect. 4.2.2); inf: the rough wall
 N_CFG = 12
 
-#: Physics outcome: the march reaches ln(h/h_B) = Z_SPAN with v > 0, the flowing zone has no
-#: finite depth (a weak Coulomb wall).
+#: The march reaches ln(h/h_B) = Z_SPAN with v > 0: the flowing zone is deeper than the span
+#: of the march (a very weak Coulomb wall: h_max/W ~ (tan θ - μs)/μ_w, paper-notes §10).
 NO_FINITE_DEPTH = 2
 SHOOT_FAILED = -20
 NO_TANGENCY = -21
@@ -136,7 +136,8 @@ M_H12 = 6
 M_H22 = 7
 M_N = 8
 M_C2 = 9
-N_MODEL = 10
+M_NEG = 10      # 1: lines with δ < 0 may meet the wall (a weak Coulomb wall's start)
+N_MODEL = 11
 # Slots of the counters.
 C_SHOOT = 0     # shootings (outer right-hand-side calls)
 C_TRACE = 1     # line traces
@@ -281,11 +282,11 @@ def make_matching(K, T=None):
         counters[C_SHOOT] += 1
         if model[M_N] > 0.0 and z == model[M_Z] and v == model[M_V]:
             return ch.OK  # the last root: res still holds it
-        # β < β_max (Eq. 25); a rough wall also needs δ >= 0 (a line with β > β* turns back
-        # before it can be tangent), a Coulomb wall does not: such a line may meet the wall
-        # at α_w < π/2 before it turns back (the start of the zone, docs/paper-notes.md §10)
+        # β < β_max (Eq. 25), and δ >= 0: a line with β > β* turns back before it can be
+        # tangent -- but at the start of a weak Coulomb wall's zone (model[M_NEG]) such a
+        # line meets the wall at α_w < π/2 before it turns back (docs/paper-notes.md §10)
         d_min = beta_star(v, tan_theta, p) - beta_max(v, tan_theta, p)
-        if math.isinf(cfg[G_MU_W]):
+        if model[M_NEG] == 0.0:
             d_min = max(0.0, d_min)
         lo = d_min
         hi = math.inf
@@ -537,6 +538,10 @@ def make_matching(K, T=None):
         profile samples (rows ``(z, v, W, Y_w)`` from h_B down to h_max).
         """
         tw, out, res, model, counters = workspaces()
+        if cfg[G_MU_W] >= K.mu_surface(p):
+            # μ_w >= μ(I -> ∞) > μ(I): every line ends tangent, the rough wall's condition
+            cfg = cfg.copy()
+            cfg[G_MU_W] = math.inf
         scalars = np.full(N_SCALARS, math.nan)
         steps = np.zeros(N_STEPS_INFO, dtype=np.int64)
         prof = np.empty((64 if dense else 0, N_PROFILE_COLS))
@@ -572,6 +577,7 @@ def make_matching(K, T=None):
             counters[C_NFEV] += int(out[tg.NFEV])
             if st != ch.OK or out[tg.KIND] != ch.REACHED_SURFACE:
                 model[M_N] = 0.0
+                model[M_NEG] = 1.0
                 st = shoot(v0, z_B, tan_theta, p, rtol_in, tw, out, res, model, counters, cfg)
                 if st != ch.OK:
                     return st, scalars, counters, steps, prof[:0]

@@ -159,7 +159,7 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, mu_w, 
         # no partial numbers: the Bagnold columns go back to NaN (as api.solve_channel)
         for k in range(1, NF):
             fo[k] = nan
-        io[I_STATUS] = ST_NO_STEADY_FLOW if st == mz.NO_FINITE_DEPTH else ST_FAILED
+        io[I_STATUS] = ST_FAILED
         io[I_KSTATUS] = st
         return
     v0 = sc[mz.S_VSTAR]

@@ -1,0 +1,42 @@
+"""Coulomb walls end to end: the compiled engine against the independent quadrature reference.
+
+``tests/quad_matching.py`` with the Coulomb end condition (paper-notes §10) traces no line as
+an ODE; its values at 3 slopes x 3 walls (one below μs), and μ_w > μ2, are stored in
+``tests/data/coulomb_quadrature.json`` (``tests/make_coulomb_reference.py``).  Issue 14: the
+rough-wall engine's accuracy target applies: at the defaults h_max, v_max, q,
+w_wall_surface and h_wall are within ``rel_accuracy`` (1e-8).
+"""
+
+import json
+import math
+import os
+
+import pytest
+
+from granflow_fast import api
+
+SCALARS = ["h_max", "v_max", "q", "w_wall_surface", "h_wall"]
+with open(os.path.join(os.path.dirname(__file__), "data", "coulomb_quadrature.json")) as _fh:
+    TABLE = json.load(_fh)
+ENTRIES = [e for e in TABLE["entries"] if e.get("status", "ok") == "ok"]
+
+
+def test_the_table_covers_the_claim():
+    slopes = {e["theta_deg"] for e in ENTRIES}
+    walls = {e["mu_w"] for e in ENTRIES}
+    assert len(slopes) >= 3 and len(walls) >= 3
+    assert min(walls) < TABLE["law"]["mu_s"]
+    for e in ENTRIES:
+        for name in SCALARS:
+            assert e["err"][name] <= 1e-9 * abs(e[name]), (e["theta_deg"], e["mu_w"], name)
+
+
+@pytest.mark.parametrize("entry", ENTRIES, ids=lambda e: f"{e['theta_deg']:g}-{e['mu_w']:g}")
+def test_default_settings_within_rel_accuracy(entry):
+    r = api.solve_channel(entry["theta_deg"], wall="coulomb", mu_w=entry["mu_w"])
+    assert r.status == "ok", r.message
+    assert r.rel_accuracy <= 1e-8
+    for name in SCALARS:
+        allowed = r.rel_accuracy * abs(entry[name]) + entry["err"][name]
+        assert abs(getattr(r, name) - entry[name]) <= allowed, (name, getattr(r, name),
+                                                                 entry[name])
