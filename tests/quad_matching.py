@@ -133,7 +133,7 @@ import math
 
 import highprec
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 from scipy.special import roots_legendre
 
 __all__ = ["rough", "xi_t", "line_state"]
@@ -157,6 +157,8 @@ N_SUB = 4
 #: less than SWITCH_STEPS pilot steps ahead (at the current slope dv/dz).
 V_SWITCH = 0.6
 SWITCH_STEPS = 2.0
+#: The kink σ = 0 of a Coulomb march is located to this fraction of the pilot step.
+SWITCH_XTOL = 1e-12
 #: Largest ln(h_max/h_B) considered.
 Z_SPAN = 12.0
 #: Below this η_t the lower panels stop grading (a line that reaches the surface has
@@ -164,9 +166,15 @@ Z_SPAN = 12.0
 ETA_FLOOR = 1e-14
 #: Shooting: half-width of the first bracket, relative to δ - δ_min.
 BRACKET_FRACTION = 1e-3
+#: Samples of the end function E (Coulomb wall): geometric in (1e-24, 1e-2), uniform in
+#: √η on [0.1, 1].
+SCAN_LOW = 100
+SCAN_HIGH = 181
 #: brentq tolerances: η_t relative, δ absolute.
 ETA_RTOL = 4.0 * np.finfo(float).eps
 DELTA_XTOL = 1e-17
+#: A Coulomb root with ``|ln ξ_end - ln(a/h)|`` above this is a jump of ξ_end, not a root.
+JUMP_TOL = 1e-9
 
 _CACHE: dict = {}
 _CONTEXTS: dict = {}
@@ -184,11 +192,14 @@ def _gl(n):
 class _Law:
     """Jop law (Eq. 31) in the scaled variables, with the slope."""
 
-    def __init__(self, theta_deg, mu_s, mu_2, I0, n_gl=N_GL):
+    def __init__(self, theta_deg, mu_s, mu_2, I0, n_gl=N_GL, mu_w=math.inf):
         self.t = math.tan(math.radians(theta_deg))
         self.mu_s = float(mu_s)
         self.dmu = float(mu_2) - float(mu_s)
         self.I0 = float(I0)
+        self.mu_w = float(mu_w)
+        # μ < μ2 everywhere: a wall with μ_w >= μ2 is the rough wall (S ≡ 0)
+        self.coulomb = self.mu_w < float(mu_2)
         self.xp, self.wp = _gl(N_P)
         self.xp_list, self.wp_list = self.xp.tolist(), self.wp.tolist()
         self.xq, self.wq = _gl(n_gl)
@@ -254,6 +265,30 @@ class _Law:
         """Eq. 25 (corrected) as β_max = B_max v."""
         return (self.t - self.mu_H(v)) * (1.0 + v) ** 2 / self.dmu + 0.5 * v
 
+    def S(self, eta, v):
+        """``μ cos α_w = sqrt(max(μ² - μ_w², 0))`` at depths η (array), Sect. 4.2.2."""
+        mu = self.mu_s + self.dmu * v / (np.sqrt(eta) + v)
+        return np.sqrt(np.maximum((mu - self.mu_w) * (mu + self.mu_w), 0.0))
+
+    def S_scalar(self, eta, v):
+        mu = self.mu_s + self.dmu * v / (math.sqrt(eta) + v)
+        return math.sqrt(max((mu - self.mu_w) * (mu + self.mu_w), 0.0))
+
+    def scan_parts(self, v):
+        """``P(0, √η; v)`` and ``S(η, v)`` on :data:`_SCAN` (for the last v asked: the lines
+        of one shooting share v, and the end function is linear in δ given these)."""
+        if getattr(self, "_scan_v", None) != v:
+            self._scan_v = v
+            self._scan = self.P0(np.sqrt(_SCAN), v), self.S(_SCAN, v)
+        return self._scan
+
+    def eta_switch(self, v):
+        """η* with ``μ(η*) = μ_w`` (``S = 0`` below it, ``S > 0`` above); ``inf`` if
+        ``μ > μ_w`` everywhere (μ_w <= μs), 0 at v = 0 if μ_w > μs."""
+        if self.mu_w <= self.mu_s:
+            return math.inf
+        return (v * (self.dmu / (self.mu_w - self.mu_s) - 1.0)) ** 2
+
 
 class _Line:
     """The line (δ, v): ``f``, ``g``, ``g - f`` at depths η (arrays)."""
@@ -315,6 +350,21 @@ class _Line:
         L, v = self.law, self.v
         return L.dmu * (L.beta_max(v) - self.beta) / (1.0 + v) ** 2
 
+    def end(self, eta):
+        """``η E(η) = f - η S`` (array): the line ends at the wall at its first root below
+        η = 1 (where ``f/η = μ cos α = μ cos α_w``)."""
+        return self.f(eta) - eta * self.law.S(eta, self.v)
+
+    def end_scalar(self, eta):
+        return self.f_scalar(eta) - eta * self.law.S_scalar(eta, self.v)
+
+    def slopes(self, eta):
+        """``d(g - f)/dη`` and ``d(g + f)/dη`` at one η > 0."""
+        L, v, sq = self.law, self.v, math.sqrt(eta)
+        dg = L.mu_s + L.dmu * v / (sq + v) - 0.5 * L.dmu * v * sq / (sq + v) ** 2
+        df = L.t - self.beta * L.dmu * eta * sq / (v + sq) ** 2
+        return dg - df, dg + df
+
 
 def _graded(length, first, ratio):
     """Breakpoints 0 < first < first·ratio < ... < length (the last panel absorbs the rest)."""
@@ -335,24 +385,88 @@ def _nodes(pts, x, w):
     return (a + (b - a) * x).ravel(), ((b - a) * w).ravel()
 
 
-def line_state(law, delta, v, ratio=PANEL_RATIO):
-    """Tangency of the line (δ, v): ``(ξ_t, η_t, 𝒜)``; ``ξ_t = inf`` if it has none.
+def _scan_grid():
+    """Depths at which the end function is sampled: geometric below 1e-2, uniform in √η
+    above (finer than any feature of E seen at the table's lines, see ``_coulomb_end``)."""
+    low = np.geomspace(1e-24, 1e-2, SCAN_LOW, endpoint=False)
+    high = np.linspace(0.1, 1.0, SCAN_HIGH) ** 2
+    return np.concatenate([low, high])
 
-    ``𝒜 = ∫_{η_t}^1 η Φ dη`` is the area between the surface, the axis, the line and the
-    wall above its tangency point, divided by h².
+
+_SCAN = _scan_grid()
+
+
+def _coulomb_end(ln):
+    """The first root of ``f - η S`` below η = 1 (module docstring), or None.
+
+    The end function is sampled on :data:`_SCAN` from η = 1 down; the root is bracketed
+    by the first sign change, or by a sampled local minimum whose bounded minimisation
+    goes below 0 (two roots between samples).  ``f(0) = c0``: with δ > 0 there is always
+    a root, with δ = 0 the line may reach the surface (returns 0), with δ < 0 it may
+    have none (None).
+    """
+    law, eta = ln.law, _SCAN
+    P0, S = law.scan_parts(ln.v)
+    F = ln.c0 + eta * law.t - 2.0 * ln.beta * law.dmu * P0 - eta * S  # ln.end(eta)
+    # F(1) = μ_H - S(1) > 0; the lowest k with F > 0 on eta[k:]
+    nonpos = np.flatnonzero(F <= 0.0)
+    k = nonpos[-1] + 1 if nonpos.size else 0
+    # F > 0 on eta[k:]; a dip between samples above eta[k]: the highest one first
+    # (a dip deeper than rounding: the plateau F ≈ c0 at η -> 0 is not one)
+    noise = 64.0 * np.finfo(float).eps * np.abs(F)
+    minima = np.flatnonzero((F[1:-1] < F[:-2] - noise[:-2]) & (F[1:-1] <= F[2:])) + 1
+    for j in minima[::-1]:
+        if j > k:
+            res = minimize_scalar(ln.end_scalar, bounds=(eta[j - 1], eta[j + 1]),
+                                  method="bounded", options={"xatol": 1e-14 * eta[j]})
+            if res.fun < 0.0:
+                hi = eta[j] if res.x < eta[j] else eta[j + 1]
+                return brentq(ln.end_scalar, res.x, hi, xtol=1e-300, rtol=ETA_RTOL,
+                              maxiter=200)
+    if k > 0:
+        lo = eta[k - 1]
+    elif ln.c0 < 0.0:
+        lo = 0.0
+    elif ln.c0 == 0.0:
+        return 0.0
+    else:
+        return None
+    return brentq(ln.end_scalar, lo, eta[k], xtol=1e-300, rtol=ETA_RTOL, maxiter=200)
+
+
+def line_state(law, delta, v, ratio=PANEL_RATIO):
+    """End of the line (δ, v) at the wall: ``(ξ_end, η_end, 𝒜)``; ``ξ_end = inf`` if it has
+    none.
+
+    ``𝒜 = ∫_{η_end}^1 η Φ dη`` is the area between the surface, the axis, the line and the
+    wall above its end point, divided by h².  For the rough wall (``law.mu_w >= μ2``) the
+    end is the tangency ``f = 0``.
     """
     ln = _Line(law, delta, v)
     if not ln.beta < law.beta_max(v):
         return math.inf, math.nan, math.nan
     if not ln.beta * law.dmu < law.t * (1.0 + v) ** 2:  # f monotone (module docstring)
         raise ArithmeticError("beta too large: f(eta) may not be monotone")
-    if delta == 0.0:
-        eta_t = 0.0
+    if law.coulomb:
+        eta_t = _coulomb_end(ln)
+        if eta_t is None:
+            return math.inf, math.nan, math.nan
+        first = 0.5 * max(eta_t, ETA_FLOOR)
+        if eta_t > 0.0:
+            # g ± f may vanish just below a Coulomb end (α_w -> 0): grade on that scale
+            f, g, D = ln.parts_eta(np.array([eta_t]))
+            dD, dS = ln.slopes(eta_t)
+            for val, slope in ((D[0], dD), (g[0] + f[0], dS)):
+                if slope > 0.0:
+                    first = max(min(first, 0.5 * val / slope), ETA_FLOOR)
+    elif delta == 0.0:
+        eta_t, first = 0.0, 0.5 * ETA_FLOOR
     else:
         eta_t = brentq(ln.f_scalar, 0.0, 1.0, xtol=1e-300, rtol=ETA_RTOL, maxiter=200)
+        first = 0.5 * max(eta_t, ETA_FLOOR)
     eta_m = 0.5 * (1.0 + eta_t)
     # lower piece in η
-    pts = eta_t + _graded(eta_m - eta_t, 0.5 * max(eta_t, ETA_FLOOR), ratio)
+    pts = eta_t + _graded(eta_m - eta_t, first, ratio)
     eta, wts = _nodes(pts, law.xq, law.wq)
     f, g, D = ln.parts_eta(eta)
     if np.any(D <= 0.0):
@@ -377,28 +491,33 @@ def line_state(law, delta, v, ratio=PANEL_RATIO):
     return xi, eta_t, area
 
 
-def xi_t(theta_deg, delta, v, mu_s=0.38, mu_2=0.64, I0=0.28):
-    """Tangency point ``(ξ_t, η_t, 𝒜)`` of one line, for tests (see :func:`line_state`)."""
-    return line_state(_Law(theta_deg, mu_s, mu_2, I0), delta, v)
+def xi_t(theta_deg, delta, v, mu_s=0.38, mu_2=0.64, I0=0.28, mu_w=math.inf):
+    """End point ``(ξ_end, η_end, 𝒜)`` of one line, for tests (see :func:`line_state`)."""
+    return line_state(_Law(theta_deg, mu_s, mu_2, I0, mu_w=mu_w), delta, v)
 
 
 class _Shooter:
-    """δ(v, z) with ``ξ_t(δ, v) = e^{-z}``, bracketed from the previous root."""
+    """δ(v, z) with ``ξ_end(δ, v) = e^{-z}``, bracketed from the previous root.
 
-    def __init__(self, law, v_star, z_B, area_B):
+    ``exact_start``: at ``(z_B, v*)`` the root is δ = 0 (the Bagnold line, which ends at the
+    surface corner: rough wall, and start regime (a) of a Coulomb wall).
+    """
+
+    def __init__(self, law, v_star, z_B, area_B, exact_start=True):
         self.law = law
         self.v_star = v_star
         self.z_B = z_B
         self.area_B = area_B
+        self.exact_start = exact_start
         self.guess = 0.0
         self.n_lines = 0
         self.n_shoot = 0
 
     def __call__(self, v, z):
-        """Returns ``(β, η_t, 𝒜)``."""
+        """Returns ``(β, η_end, 𝒜)``."""
         law = self.law
         self.n_shoot += 1
-        if z == self.z_B and v == self.v_star:
+        if self.exact_start and z == self.z_B and v == self.v_star:
             return 0.5 * v, 0.0, self.area_B
         target = -z
         cache = {}
@@ -410,6 +529,13 @@ class _Shooter:
                 out = cache[d] = line_state(law, d, v)
             return math.log(out[0]) - target
 
+        d = self._coulomb(G, v, z) if law.coulomb else self._rough(G, v, z)
+        self.guess = d
+        xi, eta_t, area = cache[d] if d in cache else line_state(law, d, v)
+        return law.beta_star(v) - d, eta_t, area
+
+    def _rough(self, G, v, z):
+        law = self.law
         d_min = max(0.0, law.beta_star(v) - law.beta_max(v))
         # a narrow bracket around the previous root, widened geometrically on the side
         # that fails (the previous call is a nearby RK4 stage)
@@ -425,10 +551,39 @@ class _Shooter:
                     lo = 0.0
                     break
                 raise _StageFailed(f"no wall tangency at v={v!r}, z={z!r}")
+        return brentq(G, lo, hi, xtol=DELTA_XTOL, rtol=4.0 * np.finfo(float).eps, maxiter=200)
+
+    def _coulomb(self, G, v, z):
+        """As :meth:`_rough`, with δ < 0 allowed (down to ``β* - β_max``).
+
+        ``G = ln ξ_end - ln(a/h)`` decreases strictly with δ where the line has an end
+        (module docstring), and is ``+inf`` below the δ where the end disappears
+        (the roots of E merge, or the line turns back): that edge is found by bisection
+        first, and a root at a jump is refused.
+        """
+        law = self.law
+        d_min = law.beta_star(v) - law.beta_max(v)
+        d0 = max(self.guess, d_min + 1e-12)
+        half = max(BRACKET_FRACTION * abs(d0 - d_min), 1e-14)
+        lo, hi = max(d0 - half, 0.5 * (d0 + d_min)), d0 + half
+        while G(hi) > 0.0:
+            lo, hi, half = hi, hi + 4.0 * half, 4.0 * half
+        while not G(lo) > 0.0:
+            hi, lo = lo, d_min + 0.25 * (lo - d_min)
+            if lo - d_min < 1e-300:
+                raise _StageFailed(f"no wall end at v={v!r}, z={z!r}")
+        while math.isinf(G(lo)):
+            mid = 0.5 * (lo + hi)
+            if mid in (lo, hi):
+                raise _StageFailed(f"no line ends at the wall at v={v!r}, z={z!r}")
+            if G(mid) > 0.0:
+                lo = mid
+            else:
+                hi = mid
         d = brentq(G, lo, hi, xtol=DELTA_XTOL, rtol=4.0 * np.finfo(float).eps, maxiter=200)
-        self.guess = d
-        xi, eta_t, area = cache[d] if d in cache else line_state(law, d, v)
-        return law.beta_star(v) - d, eta_t, area
+        if not abs(G(d)) < JUMP_TOL:
+            raise _StageFailed(f"xi_end jumps across the wall at v={v!r}, z={z!r}")
+        return d
 
 
 def _rk4_step(fun, x, y, h):
@@ -447,26 +602,46 @@ def _rk4(fun, y, xs):
     return np.array(ys)
 
 
-def _adaptive(fun, x0, y0, x_end, h0, tol, stop=None):
+def _adaptive(fun, x0, y0, x_end, h0, tol, stop=None, switch=None, crossings=None):
     """RK4 with step doubling (error ``|y_{h/2,h/2} - y_h|/15`` on component 0 <= tol).
 
     Only the *nodes* are used (as the mesh of the accurate runs); a step whose stages
-    fail (:class:`_StageFailed`) is halved.  Returns the accepted nodes and the last state.
+    fail (:class:`_StageFailed`) is halved.  ``switch(x, y)``: a function whose sign
+    change marks a kink of ``fun``; the step that crosses it is cut at the crossing
+    (brentq on the step length), so that the kink is a node (appended to ``crossings``).
+    Returns the accepted nodes and the last state.
     """
     xs = [x0]
     x, y, h = x0, np.array(y0, dtype=float), h0
     sign = 1.0 if x_end > x0 else -1.0
+    s_prev = switch(x, y) if switch is not None else 0.0
+
+    def doubled(x, y, h):
+        y_half = _rk4_step(fun, x, y, 0.5 * h)
+        return y_half, _rk4_step(fun, x + 0.5 * h, y_half, 0.5 * h)
+
     for _ in range(PILOT_MAX_STEPS):
         h = sign * min(abs(h), abs(x_end - x))
         try:
             y_full = _rk4_step(fun, x, y, h)
-            y_half = _rk4_step(fun, x, y, 0.5 * h)
-            y_two = _rk4_step(fun, x + 0.5 * h, y_half, 0.5 * h)
+            y_half, y_two = doubled(x, y, h)
             err = abs(y_two[0] - y_full[0]) / 15.0 / tol
         except _StageFailed:
             err = math.inf
         if err <= 1.0:
-            x = x_end if abs(x_end - x - h) <= 1e-14 * abs(h) else x + h
+            x_new = x_end if abs(x_end - x - h) <= 1e-14 * abs(h) else x + h
+            if switch is not None:
+                s_new = switch(x_new, y_two)
+                if s_new * s_prev < 0.0:
+                    def crossing(hh, x=x, y=y):
+                        return switch(x + hh, doubled(x, y, hh)[1])
+
+                    ends = sorted((0.0, x_new - x))
+                    h_c = brentq(crossing, *ends, xtol=SWITCH_XTOL * abs(h))
+                    x_new, y_two, s_new = x + h_c, doubled(x, y, h_c)[1], 0.0
+                    crossings.append((x_new, y_two[0]))
+                s_prev = s_new if s_new != 0.0 else -s_prev
+            x = x_new
             y = y_two
             xs.append(x)
             if x == x_end or (stop is not None and stop(x, y, h)):
@@ -506,22 +681,50 @@ def _rhs_v(shoot, eta_t=None):
     return rhs
 
 
-def _pilot(shoot, z_B, v_star, tol):
-    """The mesh: adaptive RK4 nodes of part A (in z) and of part B (in v, as fractions of v_1)."""
+def _sigma(shoot):
+    """``σ(v, z) = η_t - η*(v)``: < 0 where the line (δ(v, z), v) ends at α_w < π/2
+    (``S > 0`` at its end), >= 0 where it ends tangent in ``μ <= μ_w`` (η_t: root of f,
+    0 if δ <= 0).  Continuous; the march's right-hand side has a kink at σ = 0."""
+    law = shoot.law
+
+    def sigma(v, z):
+        beta = shoot(v, z)[0]
+        ln = _Line(law, law.beta_star(v) - beta, v)
+        eta_t = 0.0
+        if ln.c0 < 0.0:
+            eta_t = brentq(ln.f_scalar, 0.0, 1.0, xtol=1e-300, rtol=ETA_RTOL, maxiter=200)
+        return eta_t - law.eta_switch(v)
+
+    return sigma
+
+
+def _pilot(shoot, z_B, v_star, tol, crossings=None):
+    """The mesh: adaptive RK4 nodes of part A (in z) and of part B (in v, as fractions of
+    v_1); with ``μs < μ_w < μ2`` the kink σ = 0 (:func:`_sigma`) is a node, and its
+    ``(z, v)`` is appended to ``crossings``."""
+    crossings = [] if crossings is None else crossings
     shoot.guess = 0.0
     rhs = _rhs_z(shoot)
+    law = shoot.law
+    sw_a = sw_b = None
+    if law.coulomb and law.mu_w > law.mu_s:
+        sigma = _sigma(shoot)
+        sw_a = lambda z, y: sigma(y[0], z)  # noqa: E731
+        sw_b = lambda v, y: sigma(v, y[0])  # noqa: E731
 
     def near_end(z, y, h):
         # v = 0 is less than SWITCH_STEPS steps ahead (and the start is behind)
         return y[0] <= V_SWITCH * v_star and y[0] <= -SWITCH_STEPS * abs(h) * rhs(z, y)[0]
 
     zs, ya = _adaptive(rhs, z_B, [v_star, 0.0, 0.0], z_B + Z_SPAN, PILOT_H0, tol * v_star,
-                       stop=near_end)
+                       stop=near_end, switch=sw_a, crossings=(part_a := []))
+    crossings.extend(part_a)
     if not near_end(zs[-1], ya, zs[-1] - zs[-2]):
         raise ArithmeticError("pilot march did not approach v = 0")
     v1 = ya[0]
     vs, _ = _adaptive(_rhs_v(shoot), v1, [zs[-1], ya[1], ya[2]], 0.0, -PILOT_H0 * v1,
-                      tol)
+                      tol, switch=sw_b, crossings=(part_b := []))
+    crossings.extend((z, v) for v, z in part_b)
     return zs, vs / v1
 
 
@@ -539,11 +742,14 @@ def _subdivide(nodes, m, grade_first=False):
 
 
 def _march(shoot, mesh, m):
-    """Parts A (z) and B (v) on the pilot mesh cut m-fold; returns z, v, W, Q, eta_t."""
+    """Parts A (z) and B (v) on the pilot mesh cut m-fold; returns z, v, W, Q, eta_t.
+
+    The first interval is graded quadratically where the start is singular (δ = 0 at
+    z_B: the rough wall and regime (a)), not where it is regular (regime (b))."""
     z_nodes, sig_nodes = mesh
     eta_t = {}
     shoot.guess = 0.0
-    zs = _subdivide(z_nodes, m, grade_first=True)
+    zs = _subdivide(z_nodes, m, grade_first=shoot.exact_start)
     ya = _rk4(_rhs_z(shoot, eta_t), [shoot.v_star, 0.0, 0.0], zs)
     v1 = ya[-1, 0]
     vs = v1 * _subdivide(sig_nodes, m)
@@ -563,8 +769,9 @@ class _Context:
     """Per slope and law: the Bagnold fixed point (highprec), the shooter, the pilot mesh
     and the marches already done (keyed by the subdivision m)."""
 
-    def __init__(self, theta_deg, diameter, g, mu_s, mu_2, I0, n_gl, pilot_tol):
-        self.law = law = _Law(theta_deg, mu_s, mu_2, I0, n_gl)
+    def __init__(self, theta_deg, diameter, g, mu_s, mu_2, I0, n_gl, pilot_tol,
+                 mu_w=math.inf):
+        self.law = law = _Law(theta_deg, mu_s, mu_2, I0, n_gl, mu_w)
         if not mu_s < law.t < mu_2:
             raise ValueError("need mu_s < tan(theta) < mu_2")
         # the scaled Bagnold line does not depend on a, d, g
@@ -575,8 +782,18 @@ class _Context:
         self.area_B = float(ns["A_s"] / ns["H_star"] ** 2)
         self.v_star = 1.0 / math.sqrt(self.H)
         self.z_B = -math.log(self.xi_s)
-        self.shoot = _Shooter(law, self.v_star, self.z_B, self.area_B)
-        self.mesh = _pilot(self.shoot, self.z_B, self.v_star, pilot_tol)
+        # start regime: (a) the Bagnold line ends at the surface corner (E > 0 on (0, 1)),
+        # (b) it meets E = 0 at eta_c > 0 first, and the start has δ_B < 0
+        self.eta_c = line_state(law, 0.0, self.v_star)[1] if law.coulomb else 0.0
+        self.regime = "a" if self.eta_c == 0.0 else "b"
+        self.shoot = _Shooter(law, self.v_star, self.z_B, self.area_B,
+                              exact_start=self.regime == "a")
+        self.delta_B, self.eta_B = 0.0, 0.0
+        if self.regime == "b":
+            beta_B, self.eta_B, _ = self.shoot(self.v_star, self.z_B)
+            self.delta_B = law.beta_star(self.v_star) - beta_B
+        self.crossings = []
+        self.mesh = _pilot(self.shoot, self.z_B, self.v_star, pilot_tol, self.crossings)
         self.runs = {}
 
     def run(self, m):
@@ -586,7 +803,7 @@ class _Context:
 
 
 def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0.64, I0=0.28,
-          n_sub=N_SUB, n_gl=N_GL, pilot_tol=None):
+          n_sub=N_SUB, n_gl=N_GL, pilot_tol=None, mu_w=math.inf):
     """The rough-wall solution (Sect. 4.2.2) by quadrature lines and a fixed-mesh march.
 
     Parameters
@@ -619,7 +836,7 @@ def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0
     """
     pilot_tol = PILOT_TOL if pilot_tol is None else float(pilot_tol)
     base = (float(theta_deg), float(half_width), float(diameter), float(g), float(mu_s),
-            float(mu_2), float(I0), int(n_gl), pilot_tol)
+            float(mu_2), float(I0), int(n_gl), pilot_tol, float(mu_w))
     key = base + (int(n_sub),)
     if key in _CACHE:
         return _CACHE[key]
@@ -627,7 +844,7 @@ def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0
     ctx = _CONTEXTS.get(base)
     if ctx is None:
         ctx = _CONTEXTS[base] = _Context(theta_deg, diameter, g, mu_s, mu_2, I0, n_gl,
-                                         pilot_tol)
+                                         pilot_tol, mu_w)
     law, shoot, mesh = ctx.law, ctx.shoot, ctx.mesh
     v_star, z_B, area_B, xi_s, H = ctx.v_star, ctx.z_B, ctx.area_B, ctx.xi_s, ctx.H
     runs = [ctx.run(m) for m in (n_sub, 2 * n_sub)]
@@ -636,11 +853,12 @@ def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0
     h_B = a / xi_s
 
     def scalars(run):
-        z, v, W, Q, _ = run
+        z, v, W, Q, et = run
         z_max, W_max, Q_max = z[-1], W[-1], Q[-1]
         w_wall = C0 * a**1.5 * W_max
         return {
             "h_max": a * math.exp(z_max),
+            "h_wall": a * math.exp(z_max) * et[-1],
             "w_wall_surface": w_wall,
             "v_max": w_wall + 2.0 / 3.0 * C0 * v_star * h_B**1.5,
             "q": C0 * a**2.5 * (2.0 / 7.0 * area_B * v_star * math.exp(3.5 * z_B) + Q_max),
@@ -659,6 +877,8 @@ def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0
         n_mesh=(len(mesh[0]) - 1, len(mesh[1]) - 1),
         h=h, psi=psi, v=v, w_axis=w_axis, eta_t=et, y_wall=h * et,
         n_lines=shoot.n_lines, n_shootings=shoot.n_shoot, theta_deg=theta_deg,
+        mu_w=float(mu_w), regime=ctx.regime, delta_B=ctx.delta_B, eta_c=ctx.eta_c,
+        eta_B=ctx.eta_B,
     )
     _CACHE[key] = out
     return out
