@@ -89,33 +89,40 @@ def _load():
         return json.load(fh)
 
 
+def _write(done, args, load_start, t0):
+    table = {"generator": "tests/make_coulomb_reference.py", "n_sub": N_SUB,
+             "pilot_tol": PILOT_TOL, "law": {"mu_s": MU_S, "mu_2": MU_2, "I0": I0},
+             "half_width": HALF_WIDTH, "diameter": DIAMETER, "g": G,
+             "machine": {"cpus": os.cpu_count(), "jobs": args.jobs,
+                         "load_start": load_start, "load_now": os.getloadavg()[0],
+                         "wall_seconds": round(time.time() - t0, 1)},
+             "entries": [done[c] for c in ENTRIES if c in done]}
+    with open(PATH + ".tmp", "w") as fh:
+        json.dump(table, fh, indent=1)
+    os.replace(PATH + ".tmp", PATH)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=1, help="processes (entries in parallel)")
     ap.add_argument("--only", nargs="*", default=None, metavar="THETA,MU_W")
     args = ap.parse_args(argv)
-    cases = ENTRIES
-    old = {}
+    cases, done = ENTRIES, {}
     if args.only:
         cases = [tuple(float(x) for x in s.split(",")) for s in args.only]
-        old = {(e["theta_deg"], e["mu_w"]): e for e in _load()["entries"]}
-    load_start = os.getloadavg()[0]
-    t0 = time.time()
+        done = {(e["theta_deg"], e["mu_w"]): e for e in _load()["entries"]}
+    load_start, t0 = os.getloadavg()[0], time.time()
+    # the table is rewritten after every entry (a long run may be cut short)
     if args.jobs > 1:
         with multiprocessing.Pool(args.jobs) as pool:
-            new = pool.map(entry, cases, chunksize=1)
+            for e in pool.imap_unordered(entry, cases, chunksize=1):
+                done[(e["theta_deg"], e["mu_w"])] = e
+                _write(done, args, load_start, t0)
     else:
-        new = [entry(c) for c in cases]
-    old.update({(e["theta_deg"], e["mu_w"]): e for e in new})
-    table = {"generator": "tests/make_coulomb_reference.py", "n_sub": N_SUB,
-             "pilot_tol": PILOT_TOL, "law": {"mu_s": MU_S, "mu_2": MU_2, "I0": I0},
-             "half_width": HALF_WIDTH, "diameter": DIAMETER, "g": G,
-             "machine": {"cpus": os.cpu_count(), "jobs": args.jobs,
-                         "load_start": load_start, "load_end": os.getloadavg()[0],
-                         "wall_seconds": round(time.time() - t0, 1)},
-             "entries": [old[c] for c in ENTRIES if c in old]}
-    with open(PATH, "w") as fh:
-        json.dump(table, fh, indent=1)
+        for c in cases:
+            e = entry(c)
+            done[(e["theta_deg"], e["mu_w"])] = e
+            _write(done, args, load_start, t0)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,11 @@
-"""Ground truth for the rough-wall matching zone (de Ryck et al., Sect. 4.2.2), without ODE lines.
+"""Ground truth for the matching zone (de Ryck et al., Sect. 4.2.2), without ODE lines.
 
-An independent computation of ``h_max``, ``V_max``, the flux ``q`` and the wall velocity
-at the free surface ``w_wall_surface``, accurate to ~1e-10 relative (measured by
-self-convergence, see :func:`rough`), used as the truth for the 1e-6 tests of the fast
-path and the 1e-5 tests of the scipy reference.  Jop law (Eq. 31) only.  Tests only.
+An independent computation of ``h_max``, ``V_max``, the flux ``q``, the wall velocity
+at the free surface ``w_wall_surface`` and the flowing depth at the wall ``h_wall``,
+accurate to ~1e-10 relative (measured by self-convergence, see :func:`rough`), for the
+rough wall and for a Coulomb wall of friction μ_w (``mu_w``; section "Coulomb wall"
+below), used as the truth for the tests of the fast path and of the scipy reference.
+Jop law (Eq. 31) only.  Tests only.
 
 How it is obtained
 ------------------
@@ -98,10 +100,94 @@ equal RK4 steps (``m =`` ``n_sub``), and the scalars are Richardson-extrapolated
 ``q = (1/a) ∫ A_half C0 sqrt(h) v dh = C0 a^{5/2} ((2/7) 𝒜_B v* e^{7 z_B/2} + Q(z_max))``
 with ``𝒜_B = A_s/H*²`` the Bagnold line's scaled area.
 
+Coulomb wall (finite μ_w)
+-------------------------
+*End condition.*  The wall's stresses are ``τ_w = μP sin α_w`` and ``σ_w = μP`` with
+``τ_w = min(μ_w, μ) σ_w`` (Sect. 4.2.2), so ``sin α_w = min(μ_w/μ, 1)``, μ the local
+μ(I) at the wall point.  Along a line ``F = dX/ds = μY cos α`` (Eq. 22), i.e.
+``f/η = μ cos α``, so the line meets the wall where
+
+.. math::
+
+    E(\\eta) = \\frac{f}{\\eta} - S(\\eta) = 0, \\qquad
+    S = \\mu\\cos\\alpha_w = \\sqrt{\\max(\\mu^2 - \\mu_w^2, 0)} ,
+
+and its end is the first root of E below the axis (``E(1) = μ_H - S(1) > 0``): ``η_end``.
+The roots are those of ``f - ηS`` (no division by η), found by sampling it (geometric
+below η = 1e-2, uniform in √η above; :data:`SCAN_LOW`, :data:`SCAN_HIGH`, its δ-free
+parts shared by the lines of one shooting), bracketing the highest sign change and
+brentq to 4 ulp; a sampled local minimum above it is minimised (bounded Brent) to catch
+two roots between samples.  Where ``μ <= μ_w`` (``η >= η*(v)``, ``√η* = v (Δμ/(μ_w - μs)
+- 1)`` for ``μs < μ_w < μ2``) S = 0 and the end is the tangency f = 0 of the rough wall;
+``μ_w >= μ2`` is the rough wall exactly (μ < μ2 on every line), and takes the rough code
+path unchanged (bit-identical results, tested).  Then ``ξ_end = ∫_{η_end}^1 Φ dη`` and
+``𝒜`` as before; at a Coulomb end ``f/η = S < μ``, so ``g - f > 0`` and Φ is regular
+there (no boundary layer), except that a zero of ``g ± f`` may lie just below it (μ_w ->
+0: α_w -> 0): the first lower panel is half the smaller of η_end and the distances to
+those zeros extrapolated linearly.  Lines against Eqs. 22–24 integrated by ``solve_ivp``
+(DOP853, rtol 1e-13, the wall condition as an event): ~1e-13 relative
+(``tests/test_quad_coulomb.py``).
+
+*Monotone in δ, also for δ < 0.*  ``f(η; δ) - f(η; 0) = -2Δμ δ (P(0,1) - P(0,√η))``
+decreases with δ at every η < 1, so do ``Φ = f/sqrt(g² - f²)`` (increasing in f on
+``0 < f < g``) and E.  For ``δ1 < δ2`` where line 1 has an end: ``E2 < E1``, so
+``E2(η_end,1) < 0 < E2(1)`` and line 2 ends higher, ``η_end,2 > η_end,1``, with
+``g - f2 > g - f1 > 0`` above it; hence ``ξ_end,2 < ξ_end,1``.  The lines with an end
+form an interval of δ, on which ``ln ξ_end`` decreases strictly; below it the line has no
+end (``ξ_end = inf``): either it turns back (``g - f`` reaches 0, ξ_end -> ∞
+continuously) or the first pair of roots of E merges and the line reaches the surface
+(ξ_end jumps to ∞).  The shooting therefore brackets over ``δ > β* - β_max`` (δ < 0
+allowed), bisects the inf edge first, and refuses a root at a jump
+(:data:`JUMP_TOL`); none was met in the table.
+
+*Start regimes.*  On the Bagnold line (δ = 0, v*) ``f/η -> tanθ`` and ``μ -> μ2`` at the
+surface, so ``E(0+) = tanθ - sqrt(μ2² - μ_w²)``; Eq. 33 says the same: the line reaches
+the corner at ``cos α_s = tanθ/μ2``, and the wall needs ``α_s <= α_w``.
+
+(a) ``μ_w >= μ_c(θ) = sqrt(μ2² - tan²θ)`` and E has no root in (0, 1) (checked by the
+    scan, and by Eqs. 22–24 down to η = 1e-9): the Bagnold line ends at the corner, δ = 0
+    at ``(z_B, v*)`` and the start is the rough wall's (singular, graded first interval).
+    Near it ``η_end ≈ -c0/(tanθ - S0) ∝ δ``, and ``ξ_end - ξ_s ~ -δ ln(1/δ)`` as before.
+(b) ``μ_w < μ_c``: ``E(0+) < 0``, the Bagnold line meets the wall condition at
+    ``η_c > 0`` first, ``ξ_end(0, v*) = ξ(η_c) < ξ_s``, so (monotonicity) the root at z_B
+    has ``δ_B < 0``: ``dv/dz = -δ_B > 0`` at the start (v first rises above v*, by up to
+    1.4 % at 28°, μ_w = 0.1), the lines there are regular, the start is regular, and the
+    first interval is not graded (grading it changed the scalars by < 3e-14 at 21°,
+    μ_w = 0.5, δ_B = -4.8e-11).  Just below μ_c, with ``u = √η/v``,
+    ``μ = μ2 - Δμ u/(1 + u)``, ``S ≈ S0 - μ2Δμ u/S0`` (``S0 = sqrt(μ2² - μ_w²)``) and
+    ``f/η = tanθ + O(η^{3/2})``, so ``√η_c ≈ v* S0 (S0 - tanθ)/(μ2 Δμ)`` (tested).
+
+μ_c = 0.512, 0.486, 0.356 at θ = 21°, 22.6°, 28°.  In regime (b) the two lines from
+``(0, h_B)`` (the Bagnold line to the corner, and the δ_B line to the wall at depth
+``y_B = h_B η_B``) bound a region that no line of another velocity enters: the
+construction gives it the uniform velocity ``w(0, h_B)``, and the wall slides at
+``w_wall_surface`` from the corner down to ``y_B``.
+
+*Kink.*  For ``μs < μ_w < μ2`` the end at h_B is a Coulomb one (near the surface,
+μ -> μ2 > μ_w) and the last one (v = 0: μ ≡ μs < μ_w, S ≡ 0) a tangency.  Across
+``σ = η_t - η*(v) = 0`` (η_t: root of f) the end depth is continuous but not smooth
+(tangent side ``η_end = η_t``; Coulomb side ``η* - η_end ∝ (η* - η_t)²`` since
+``S ∝ sqrt(η* - η)``), so the march's right-hand side has a kink there.  The pilot
+locates it (brentq on the step length, :data:`SWITCH_XTOL`) and makes it a mesh node
+(22.6°, μ_w = 0.5: without the node, ``n_sub`` 4 vs 8 differ by 7e-10 on q, with it by
+7e-11).  For ``μ_w <= μs``, S > 0 everywhere: no kink; the last line ends where
+``f/η = sqrt(μs² - μ_w²)``.
+
+*Scalars.*  As for the rough wall, plus ``h_wall = h_max η_end(v = 0)`` (the depth where
+the last line meets the wall), Richardson-extrapolated like the others.
+
+*μ_w -> 0.*  h_max stays finite for every μ_w tried (down to 0.02) and grows like
+``W (tanθ - μs)/μ_w`` (W = 2a): the force balance of a deep flowing slab whose weight
+beyond the base friction μs is held by the two walls, ``2a h (tanθ - μs) = μ_w h²``,
+i.e. the side-wall law ``tanθ = μs + μ_w h/W`` of channel experiments (Taberlet et al.
+2003, Jop et al. 2005).  At 22.6°, ``h_max μ_w / (W (tanθ - μs))`` = 1.16, 1.036, 1.002
+at μ_w = 0.1, 0.05, 0.02 (``tests/data/coulomb_quadrature.json``).
+
 Why it is independent
 ---------------------
 No iso-velocity line is integrated as an ODE (neither Eqs. 22–24 nor the Y-parametrised
-first integral): each line is a root of ``f`` and two fixed-rule quadratures, written
+first integral): each line is a root of ``f`` (of ``f - ηS`` for a Coulomb wall) and two
+fixed-rule quadratures, written
 from the formulas above, not from :mod:`granflow_fast`, which is not imported.  The
 Bagnold part comes from :mod:`highprec` (mpmath).  The outer march is RK4 on a fixed
 mesh with Richardson extrapolation, and a change of independent variable to reach
@@ -461,6 +547,8 @@ def line_state(law, delta, v, ratio=PANEL_RATIO):
                     first = max(min(first, 0.5 * val / slope), ETA_FLOOR)
     elif delta == 0.0:
         eta_t, first = 0.0, 0.5 * ETA_FLOOR
+    elif delta < 0.0:  # f >= c0 > 0: the line reaches the surface (not used by rough())
+        return math.inf, math.nan, math.nan
     else:
         eta_t = brentq(ln.f_scalar, 0.0, 1.0, xtol=1e-300, rtol=ETA_RTOL, maxiter=200)
         first = 0.5 * max(eta_t, ETA_FLOOR)
@@ -534,11 +622,10 @@ class _Shooter:
         xi, eta_t, area = cache[d] if d in cache else line_state(law, d, v)
         return law.beta_star(v) - d, eta_t, area
 
-    def _rough(self, G, v, z):
-        law = self.law
-        d_min = max(0.0, law.beta_star(v) - law.beta_max(v))
-        # a narrow bracket around the previous root, widened geometrically on the side
-        # that fails (the previous call is a nearby RK4 stage)
+    def _bracket(self, G, v, z, d_min):
+        """``lo < hi`` with ``G(lo) > 0 >= G(hi)``: a narrow bracket around the previous
+        root (the previous call is a nearby RK4 stage), widened geometrically on the side
+        that fails; ``lo`` approaches d_min."""
         d0 = max(self.guess, d_min + 1e-12)
         half = max(BRACKET_FRACTION * (d0 - d_min), 1e-14)
         lo, hi = max(d0 - half, 0.5 * (d0 + d_min)), d0 + half
@@ -547,10 +634,14 @@ class _Shooter:
         while not G(lo) > 0.0:
             hi, lo = lo, d_min + 0.25 * (lo - d_min)
             if lo - d_min < 1e-300:
-                if d_min == 0.0 and G(0.0) >= 0.0:
-                    lo = 0.0
-                    break
-                raise _StageFailed(f"no wall tangency at v={v!r}, z={z!r}")
+                if d_min == 0.0 and G(0.0) >= 0.0:  # the rough wall at δ = 0
+                    return 0.0, hi
+                raise _StageFailed(f"no line ends on the wall at v={v!r}, z={z!r}")
+        return lo, hi
+
+    def _rough(self, G, v, z):
+        law = self.law
+        lo, hi = self._bracket(G, v, z, max(0.0, law.beta_star(v) - law.beta_max(v)))
         return brentq(G, lo, hi, xtol=DELTA_XTOL, rtol=4.0 * np.finfo(float).eps, maxiter=200)
 
     def _coulomb(self, G, v, z):
@@ -562,16 +653,7 @@ class _Shooter:
         first, and a root at a jump is refused.
         """
         law = self.law
-        d_min = law.beta_star(v) - law.beta_max(v)
-        d0 = max(self.guess, d_min + 1e-12)
-        half = max(BRACKET_FRACTION * abs(d0 - d_min), 1e-14)
-        lo, hi = max(d0 - half, 0.5 * (d0 + d_min)), d0 + half
-        while G(hi) > 0.0:
-            lo, hi, half = hi, hi + 4.0 * half, 4.0 * half
-        while not G(lo) > 0.0:
-            hi, lo = lo, d_min + 0.25 * (lo - d_min)
-            if lo - d_min < 1e-300:
-                raise _StageFailed(f"no wall end at v={v!r}, z={z!r}")
+        lo, hi = self._bracket(G, v, z, law.beta_star(v) - law.beta_max(v))
         while math.isinf(G(lo)):
             mid = 0.5 * (lo + hi)
             if mid in (lo, hi):
@@ -804,7 +886,8 @@ class _Context:
 
 def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0.64, I0=0.28,
           n_sub=N_SUB, n_gl=N_GL, pilot_tol=None, mu_w=math.inf):
-    """The rough-wall solution (Sect. 4.2.2) by quadrature lines and a fixed-mesh march.
+    """The matching zone (Sect. 4.2.2) by quadrature lines and a fixed-mesh march: rough
+    wall (``mu_w >= mu_2``, the default ``inf``) or Coulomb wall of friction ``mu_w``.
 
     Parameters
     ----------
@@ -820,6 +903,9 @@ def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0
         Gauss–Legendre nodes per quadrature panel.
     pilot_tol : float, optional
         Tolerance of the pilot march that makes the mesh; default :data:`PILOT_TOL`.
+    mu_w : float
+        Wall friction (``τ_w = min(μ_w, μ) σ_w``); ``>= mu_2`` is the rough wall, computed
+        by the rough code path unchanged.
 
     Returns
     -------
@@ -830,9 +916,20 @@ def rough(theta_deg, half_width=0.05, diameter=0.5e-3, g=9.81, mu_s=0.38, mu_2=0
         ``H_star``, ``v_star``, ``z_B``, ``z_1`` (end of part A), ``n_mesh`` (pilot steps
         of parts A and B); the fine march at its nodes: ``h`` [m],
         ``psi = ln v`` (``-inf`` at ``h_max``), ``v``, ``w_axis = w(0, h)`` [m/s],
-        ``eta_t`` (tangency depth / h; 0 at h_B) and ``y_wall = h η_t`` [m] (so the wall
-        slip velocity at depth ``y_wall`` is ``w_axis``, Fig. 10); ``n_lines``,
-        ``n_shootings`` (cumulated over the runs of this slope).  Memoised per arguments.
+        ``eta_t`` (depth / h of the line's end at the wall: the tangency for the rough
+        wall; 0 at h_B in regime (a)) and ``y_wall = h η_t`` [m] (so the wall slip
+        velocity at depth ``y_wall`` is ``w_axis``, Fig. 10); ``h_wall`` [m] (scalar:
+        ``h_max η_t(v = 0)``); ``n_lines``, ``n_shootings`` (cumulated over the runs of
+        this slope); ``mu_w``, the start ``regime`` ("a" or "b", module docstring),
+        ``delta_B`` (δ at ``(z_B, v*)``, 0 in regime (a)), ``eta_c`` (where the Bagnold
+        line meets E = 0; 0 in regime (a)) and ``eta_B`` (end depth / h_B of the first
+        matching line).  Memoised per arguments.
+
+    Raises
+    ------
+    ArithmeticError
+        If the pilot march fails (a stage without a line that ends on the wall, no
+        approach to v = 0 within :data:`Z_SPAN`): not met in the table's range.
     """
     pilot_tol = PILOT_TOL if pilot_tol is None else float(pilot_tol)
     base = (float(theta_deg), float(half_width), float(diameter), float(g), float(mu_s),
