@@ -38,7 +38,7 @@ def data(made):
 
 def test_every_figure_is_written_and_non_trivial(made):
     out, entries = made
-    expected = PAPER_FIGS + ["field"]
+    expected = PAPER_FIGS + ["field", "coulomb_depth", "surface_velocity", "side_wall_scaling"]
     if figures._phasemap_module() is not None:
         expected += ["phasemap", "matching_field"]
     assert list(entries) == expected
@@ -259,3 +259,24 @@ def test_bad_out_dir_exits_2_with_one_line(tmp_path, command):
     assert p.stdout == ""
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "cannot create the output directory" in lines[0]
+
+
+def test_coulomb_figures(data):
+    # h_max/a: a smoother wall holds a deeper zone at every slope both sweeps solved
+    d = data["coulomb_depth"]
+    ro = d["rough"]
+    for m in figures.COULOMB_MU_W:
+        w = d[f"mu_w={m:g}"]
+        common, i, j = np.intersect1d(w["tan_theta"], ro["tan_theta"], return_indices=True)
+        assert common.size >= 5
+        assert np.all(w["h_over_a"][i] > ro["h_over_a"][j] * (1 - 1e-9))
+    # the surface velocity falls from V_max on the axis to the wall's slip (0 for no-slip)
+    for label, (x, w) in data["surface_velocity"].items():
+        assert x[0] == 0.0 and x[-1] == 1.0 and np.all(np.diff(w) < 0), label
+    assert data["surface_velocity"]["no-slip wall"][1][-1] == 0.0
+    # side-wall scaling: a line fits, its intercept near mu_s, slopes ordered with mu_w
+    fits = data["side_wall_scaling"]["fits"]
+    slopes = [fits[m]["slope"] for m in figures.COULOMB_MU_W]
+    assert all(np.isfinite(slopes)) and all(a < b for a, b in zip(slopes, slopes[1:]))
+    for m in figures.COULOMB_MU_W:
+        assert abs(fits[m]["intercept"] - MU_S) < 0.05

@@ -494,7 +494,7 @@ def _solve_rough(law, K, builtin, tan_theta, a, d, g, mu_w, rtol, profiles, comm
         extra.update(_surface_velocity(a, h_b, w_wall, v_max))
     return res.ChannelResult(
         status=res.OK, message="ok", v_max=v_max, q=q, Q=2.0 * a * q, h_max=h_max,
-        h_max_over_a=h_max / a, h_wall=a * sc[mz.S_YW_END], w_wall_surface=w_wall,
+        h_max_over_a=h_max / a, h_wall=a * math.exp(sc[mz.S_ZMAX]) * sc[mz.S_ETA_END], w_wall_surface=w_wall,
         Lambda_mu_s=lambda_eq14(R), rel_accuracy=ROUGH_ACCURACY_PER_RTOL * rtol, **work,
         **extra, **bagnold, **common)
 

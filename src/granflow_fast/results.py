@@ -102,7 +102,9 @@ class ChannelResult:
     (sliding velocity at the top of the wall) and ``Lambda_mu_s`` (the constant-friction dead
     zone depth over a for μ = μs, Eq. 14) are set; ``q_paper`` stays the no-slip Eq. 39.
     ``Q = 2a q`` is the total volume flux [m³/s]; ``h_wall`` [m] the depth at which the
-    flowing zone meets the wall (0 for no-slip: only at the surface corner);
+    flowing zone meets the wall (0 for no-slip: only at the surface corner), from the last
+    line's shooting (within ``rel_accuracy``; ``wall_y`` is integrated along the march and
+    agrees with it to ~1e-6);
     ``surface_x``/``surface_w`` the surface velocity ``w(x, 0)`` for ``0 <= x <= a``.
     ``solid_fraction`` φ: velocities and fluxes carry the factor ``sqrt(φ)`` (see
     ``solve_channel``).

@@ -176,7 +176,7 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, mu_w, 
     fo[F_HMAXA] = h_max / a
     fo[F_WW] = w_wall
     fo[F_QTOT] = 2.0 * a * q
-    fo[F_HWALL] = a * sc[mz.S_YW_END]
+    fo[F_HWALL] = a * math.exp(z_max) * sc[mz.S_ETA_END]
     R = tan_theta / mu_s if mu_s > 0 else math.inf
     fo[F_LAM] = lambda_eq14(R)
     io[I_STATUS] = ST_OK
