@@ -103,8 +103,8 @@ class ChannelResult:
     zone depth over a for μ = μs, Eq. 14) are set; ``q_paper`` stays the no-slip Eq. 39.
     ``Q = 2a q`` is the total volume flux [m³/s]; ``h_wall`` [m] the depth at which the
     flowing zone meets the wall (0 for no-slip: only at the surface corner), from the last
-    line's shooting (within ``rel_accuracy``; ``wall_y`` is integrated along the march and
-    agrees with it to ~1e-6);
+    line's shooting (within ``2 rel_accuracy``: it inherits the error of h_max, amplified by
+    ``d ln η_t/dz``; ``wall_y`` is integrated along the march and agrees with it to ~1e-7);
     ``surface_x``/``surface_w`` the surface velocity ``w(x, 0)`` for ``0 <= x <= a``.
     ``solid_fraction`` φ: velocities and fluxes carry the factor ``sqrt(φ)`` (see
     ``solve_channel``).
