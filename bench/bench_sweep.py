@@ -5,11 +5,13 @@ Methods, on the same grid and in the same run:
 * ``sweep, 1 thread`` and ``sweep, 2 threads``: ``granflow_fast.sweep(θ, wall=..., progress=False)``
   in memory (no output directory), numba prange over the points;
 * ``reference``: a Python loop of ``reference.solve_noslip(θ, rtol=...)`` /
-  ``reference.matching.solve_rough(θ, rtol=...)`` (scipy ``solve_ivp`` + ``brentq``), timed on a
-  subset of the grid and scaled to the grid size (the rough-wall reference costs ~10 s a point).
+  ``reference.matching.solve_rough(θ, rtol=...)`` (scipy ``solve_ivp``; the same algorithms),
+  timed on a subset of the grid and scaled to the grid size (the rough-wall reference costs
+  ~5-40 s a point).
 
 Grids: no-slip, 200 slopes over (atan μs, atan μ2) at rtol 1e-10; rough wall, 20 slopes at the
-default rtol 1e-7.  Times are the minimum of repeats after a warm-up (the sweep kernels are
+default rtol (``api.DEFAULT_RTOL_ROUGH``).  The robustness run of the rough wall (1000 slopes)
+is in ``bench_rough.py``.  Times are the minimum of repeats after a warm-up (the sweep kernels are
 compiled by the warm-up).
 
 Run: ``PYTHONPATH=src python bench/bench_sweep.py``.  Writes ``bench/results/sweep.md``.
@@ -44,7 +46,8 @@ def main():
 
     info = C.machine_info()
     rows, data = [], []
-    for wall, n, rtol in (("no-slip", NOSLIP_N, 1e-10), ("rough", ROUGH_N, 1e-7)):
+    for wall, n, rtol in (("no-slip", NOSLIP_N, 1e-10),
+                          ("rough", ROUGH_N, gf.api.DEFAULT_RTOL_ROUGH)):
         thetas = _grid(n)
         fns = [lambda th=thetas, k=k: gf.sweep(th, wall=wall, rtol=rtol, threads=k, progress=False)
                for k in (1, 2)]

@@ -64,7 +64,8 @@ Then ``w(0, h) = C0 a^{3/2} (W(z_max) - W(z))`` (Eq. 29, ``C0 = I0 sqrt(g cos θ
 the wall depth of the last line from the march (``Y_w``) and from its shooting must agree
 (the compiled engine's invariant).
 
-Limitations: the :class:`~.laws.Jop` and :class:`~.laws.Linear` laws (closed forms of
+Limitations: the rough wall only (the Coulomb wall's end condition is not in the
+reference); the :class:`~.laws.Jop` and :class:`~.laws.Linear` laws (closed forms of
 ``Jn`` and ``dJn/dI``); Python right-hand sides make a solve take seconds.
 """
 
@@ -561,10 +562,16 @@ class _Shooter:
         for it in range(NEWTON_MAX):
             st, out = self.trace(d, v)
             if st != "ok":
+                if hi < math.inf and d < hi:
+                    # a line that does not reach the wall (δ too small): towards hi
+                    lo = d
+                    d = 0.5 * (d + hi)
+                    continue
                 break
             r = math.log(out["xi"]) + z
-            if d == 0.0:
+            if d == 0.0 and out["kind"] == REACHED_SURFACE:
                 # the surface line (∂r/∂δ = -∞): the root is 0, or above it
+                lo = 0.0
                 if r <= 0.0:
                     if r > -START_SLACK * rtol:
                         self.settle_surface(out)
