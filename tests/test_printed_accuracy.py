@@ -48,6 +48,7 @@ NOSLIP_LINES = [
     (r"^V_max \(axis, surface\)\s+= " + NUM + r" m/s   \(Eq\. 37\)$", ["v_max"]),
     (r"^q \(exact integral of w\)\s+= " + NUM + " m", ["q"]),
     (r"^q_paper \(Eq\. 39, no-slip\)\s+= " + NUM + " m", ["q_paper"]),
+    (r"^Q = 2a q \(total volume flux\)\s+= " + NUM + " m", ["Q"]),
 ]
 CLAIM = re.compile(r"values shown to their accuracy, ~" + NUM + " relative$")
 
@@ -67,6 +68,7 @@ def deadzone_reference(R):
 def noslip_reference(theta):
     ref = dict(hp.noslip(theta))
     ref["h_bagnold_over_a"] = ref["h_over_a"]
+    ref["Q"] = 2.0 * 0.05 * ref["q"]  # the total flux through the channel 2a wide
     return ref
 
 
@@ -176,10 +178,37 @@ def test_rough_printed_accuracy(capsys, theta, rtol):
     # the quadrature's own bound (absolute) is below 1e-9 relative: add it
     for name in ("h_max", "v_max", "q", "w_wall_surface"):
         ref[name] = q[name]
+    ref["Q"] = 2.0 * 0.05 * q["q"]
     ref["h_max_over_a"] = q["h_max"] / 0.05
     R = math.tan(math.radians(th)) / 0.38
     ref["Lambda_a"] = hp.Lambda(R) * 0.05
     acc = check_json(d, ref, NOSLIP_FIELDS[:-3] + ["q_paper", "h_max", "h_max_over_a",
                                                    "w_wall_surface", "v_max", "q"])
     assert acc <= 1e-8 or rtol is not None
+    check_text(run(capsys, argv), ref, ROUGH_LINES, acc)
+
+
+with open(os.path.join(os.path.dirname(__file__), "data", "coulomb_quadrature.json")) as _fh:
+    _COULOMB = {(e["theta_deg"], e["mu_w"]): e for e in json.load(_fh)["entries"]}
+
+
+@pytest.mark.parametrize("rtol", [None, 1e-6, 1e-7],
+                         ids=lambda r: "default" if r is None else f"{r:g}")
+@pytest.mark.parametrize("theta, mu_w", [(22.6, 0.3), (28.0, 0.2)])
+def test_coulomb_printed_accuracy(capsys, theta, mu_w, rtol):
+    argv = ["solve", "--theta", repr(theta), "--wall", "coulomb", "--mu-w", repr(mu_w)]
+    argv += [] if rtol is None else ["--rtol", repr(rtol)]
+    d = json.loads(run(capsys, argv + ["--json"]))
+    assert d["rel_accuracy"] == api.ROUGH_ACCURACY_PER_RTOL * d["rtol"]
+    assert d["rel_accuracy_h_wall"] == 2.0 * d["rel_accuracy"]
+    e = _COULOMB[(theta, mu_w)]
+    ref = noslip_reference(theta)
+    for name in ("h_max", "v_max", "q", "w_wall_surface"):
+        ref[name] = e[name]
+    ref["Q"] = 2.0 * 0.05 * e["q"]
+    ref["h_max_over_a"] = e["h_max"] / 0.05
+    ref["Lambda_a"] = hp.Lambda(math.tan(math.radians(theta)) / 0.38) * 0.05
+    acc = check_json(d, ref, NOSLIP_FIELDS[:-3] + ["q_paper", "h_max", "h_max_over_a",
+                                                   "w_wall_surface", "v_max", "q", "Q"])
+    assert rel(d["h_wall"], e["h_wall"]) <= d["rel_accuracy_h_wall"] + e["err"]["h_wall"]
     check_text(run(capsys, argv), ref, ROUGH_LINES, acc)

@@ -220,13 +220,20 @@ def _cmd_solve(ns):
         if r.wall != "no-slip":
             lines[-1:-1] = [
                 f"h_max (end of the flow on the axis) = {_fmt(r.h_max, spec)} m   (h_max/a = {_fmt(r.h_max_over_a, spec)})",
-                f"h_wall (flowing depth at the wall)  = {_fmt(r.h_wall, f'.{_digits(2 * acc)}g')} m",
                 f"w_wall_surface (wall slip at y = 0) = {_fmt(r.w_wall_surface, spec)} m/s",
                 f"Lambda a, dead zone for mu = mu_s    = {_fmt(r.Lambda_mu_s * r.half_width, spec)} m (Eq. 14)",
             ]
     else:
         lines.append(r.message)
-    _emit(r, ns.json, lines, acc)
+    if ns.json:
+        d = r.to_dict()
+        d["rel_accuracy"] = acc
+        if r.wall != "no-slip":
+            # h_wall inherits the error of h_max, amplified (results.ChannelResult)
+            d["rel_accuracy_h_wall"] = 2.0 * acc
+        print(json.dumps(d, allow_nan=False))
+        return 0
+    _emit(r, False, lines, acc)
     return 0
 
 
