@@ -52,7 +52,7 @@ FAILURES = [
 #: Scalars that a solve computes (the inputs θ, tan θ, a, d, g, rtol are echoed).
 SOLVED = ("H_star", "psi_star", "B_max_at_H_star", "h_bagnold", "h_bagnold_over_a",
           "L_theta", "surface_slope", "v_max", "q", "q_paper", "h_max", "h_max_over_a",
-          "w_wall_surface", "Lambda_mu_s")
+          "w_wall_surface", "Lambda_mu_s", "Q", "h_wall")
 
 
 def assert_no_numbers(r):
