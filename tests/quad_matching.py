@@ -150,10 +150,10 @@ the corner at ``cos α_s = tanθ/μ2``, and the wall needs ``α_s <= α_w``.
     Near it ``η_end ≈ -c0/(tanθ - S0) ∝ δ``, and ``ξ_end - ξ_s ~ -δ ln(1/δ)`` as before.
 (b) ``μ_w < μ_c``: ``E(0+) < 0``, the Bagnold line meets the wall condition at
     ``η_c > 0`` first, ``ξ_end(0, v*) = ξ(η_c) < ξ_s``, so (monotonicity) the root at z_B
-    has ``δ_B < 0``: ``dv/dz = -δ_B > 0`` at the start (v first rises above v*, by up to
-    1.4 % at 28°, μ_w = 0.1), the lines there are regular, the start is regular, and the
-    first interval is not graded (grading it changed the scalars by < 3e-14 at 21°,
-    μ_w = 0.5, δ_B = -4.8e-11).  Just below μ_c, with ``u = √η/v``,
+    has ``δ_B < 0``: ``dv/dz = -δ_B > 0`` at the start (v first rises above v*: by 1e-6
+    at 22.6°, μ_w = 0.3, by 9 % at μ_w = 0.02), the lines there are regular, the start
+    is regular, and the first interval is not graded (grading it changed the scalars by
+    < 3e-14 at 21°, μ_w = 0.5, δ_B = -4.8e-11).  Just below μ_c, with ``u = √η/v``,
     ``μ = μ2 - Δμ u/(1 + u)``, ``S ≈ S0 - μ2Δμ u/S0`` (``S0 = sqrt(μ2² - μ_w²)``) and
     ``f/η = tanθ + O(η^{3/2})``, so ``√η_c ≈ v* S0 (S0 - tanθ)/(μ2 Δμ)`` (tested).
 
@@ -205,12 +205,42 @@ steps, then 27·(4 + 8) RK4 steps, ~1850 shootings of ~6.5 lines, ~0.6–1 ms pe
 (numpy): about 10 s on one core, ~20 s on a loaded machine.  θ = 28°: ~35 % more.
 Near μ2 it grows (32.6°: ~60 s): the slow curve needs ~50 pilot steps.  Results are
 memoised per arguments, and the pilot mesh and each m-run per slope, so that
-``rough(θ, n_sub=2)`` after ``rough(θ)`` only adds the m = 2 run.
+``rough(θ, n_sub=2)`` after ``rough(θ)`` only adds the m = 2 run.  A Coulomb wall costs
+~1.5x the rough wall at the same settings (22.6°, defaults, min of 2 interleaved runs,
+load ~4 on 2 cores: rough 18.0 s, μ_w = 0.5 26.1 s, μ_w = 0.3 27.3 s; 1.7, 2.3 and
+2.7 ms per line: the scan of E and its root); an entry of
+``tests/data/coulomb_quadrature.json`` (``n_sub = 8``, ``pilot_tol = 1e-8`` and the two
+convergence runs) took 2.5–7 min (two entries at a time, load 5–7; its ``seconds``).
 
 Measured accuracy (self-convergence, extrapolated values with ``n_sub = 2`` vs 4, and
 4 vs 8): θ = 22.6°: ~1e-9 and ~5e-11 relative on the four scalars; θ = 28°: ~1e-9 and
 < 1e-10.  One line (ξ_t, η_t) agrees with the 30-digit ``highprec_lines.tangency`` to
 ~1e-15.
+
+Coulomb wall, ``tests/data/coulomb_quadrature.json`` (``n_sub = 8``, ``pilot_tol = 1e-8``;
+"bound": the largest ``err/value`` over the five scalars; "dev": the largest relative
+deviation of the runs at ``pilot_tol = 1e-7`` with ``n_sub = 4`` and 8; s: seconds;
+10 digits here, all in the file)::
+
+    θ     μ_w   reg δ_B        η_c       h_max [m]      q [m²/s]        h_wall [m]     bound   dev     s
+    21.0  0.5   b  -4.84e-11  1.91e-07  0.007547893358 1.422519384e-05 0.0001667285143 2.8e-11 5.9e-11 258
+    21.0  0.3   b  -9.82e-08  0.000261  0.007557789657 1.42667325e-05  0.0004224139132 2.9e-11 5.9e-11 230
+    21.0  0.2   b  -1.06e-06  0.00198   0.007619003312 1.451784358e-05 0.001023623138 2.9e-11 6.1e-11 224
+    22.6  0.5   a  0          0         0.02460995364  0.002676694469  0.004158140704 1.6e-11 6.9e-11 282
+    22.6  0.3   b  -0.000147  0.0139    0.02539090351  0.00289992769   0.00894830111  1.5e-11 6.9e-11 164
+    22.6  0.2   b  -0.00106   0.0748    0.02834991444  0.003779262399  0.01646616627  1.8e-11 7.7e-11 152
+    28.0  0.5   a  0          0         0.05749196913  0.1169853664    0.02481853163  2.8e-11 8.1e-10 307
+    28.0  0.3   b  -0.00197   0.0199    0.06656342882  0.1767225399    0.0452711412   5.7e-11 1.5e-11 282
+    28.0  0.2   b  -0.0268    0.191     0.08686071463  0.3404450584    0.07337858223  7.5e-11 2.0e-11 368
+    22.6  0.7   a  0          0         0.02460988932  0.002676626239  0.004158115901 1.6e-11 6.2e-11 192
+    22.6  0.1   b  -0.00725   0.359     0.04196958041  0.009978866376  0.03559756266  1.8e-11 7.7e-11 306
+    22.6  0.05  b  -0.0176    0.714     0.07511709573  0.04291732487   0.07185617002  1.4e-11 1.0e-10 415
+    22.6  0.02  b  -0.0282    0.94      0.181662896    0.3954134183    0.1803489848   1.5e-11 1.1e-10 411
+
+(v_max and w_wall_surface are in the file.)  The 8.1e-10 at 28°, μ_w = 0.5 is the
+``n_sub = 4`` run's (q; n_sub = 8 at pilot 1e-7 is within 2.9e-11): the defaults are
+good to ~1e-9, as for the rough wall at 28°.  μ_w = 0.7 equals the rough entry to the
+last digit.
 """
 
 from __future__ import annotations
