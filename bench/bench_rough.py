@@ -11,8 +11,9 @@ One run measures, on the nine slopes of ``tests/data/rough_quadrature.json`` (ta
   (``solve_ivp`` RK45 with Python right-hand sides), at the same settings (default rtol,
   profiles on), ``REF_REPEATS`` repeats, and the ratio reference / default;
 * ``old``: the engine before issue 13 (git a252b23, checked out at ``--old``), imported in a
-  subprocess (``bench/_rough_old_child.py``) in the same run: its default call and
-  ``rtol = OLD_RTOL_FINE`` (its rtol giving about 1e-8);
+  subprocess (``bench/_rough_old_child.py``) in the same run, slope by slope right after the
+  new engine and the reference: its default call and ``rtol = OLD_RTOL_FINE`` (its rtol
+  giving about 1e-8);
 * errors: the largest relative error of h_max, v_max, q and w_wall_surface against the
   stored quadrature values (``tests/quad_matching.py``, good to <= 1e-9), and the check
   ``rel_accuracy >= error``;
@@ -283,6 +284,15 @@ def measure_old(old_dir, thetas, wp_thetas, table):
     return res
 
 
+def _add_old(acc, res):
+    if acc is None or res is None:
+        return None
+    acc["default"] += res["default"]
+    acc["wp"] += res["wp"]
+    acc["package"] = res["package"]
+    return acc
+
+
 # ------------------------------------------------------------------ robustness
 
 def measure_sweep(n):
@@ -438,7 +448,8 @@ def report(info, up0, up1, rows, wp, old, sweep, floor, wall_time):
           "the reference is the same algorithm on `scipy.integrate.solve_ivp` (RK45, Python "
           "right-hand sides) at the same settings.", ""]
     if old:
-        md += ["### Old engine (a252b23, before issue 13), same run, own process", "",
+        md += ["### Old engine (a252b23, before issue 13): same run, own process, each slope "
+               "right after the new engine", "",
                C.md_table(["θ°", "old default rtol", "old default", "old error",
                            "old, profiles=False", f"old, rtol {OLD_RTOL_FINE:g}",
                            f"old error at {OLD_RTOL_FINE:g}", "new default", "new error",
@@ -520,9 +531,15 @@ def main():
     if opts.quick:
         thetas = [thetas[0], MAIN_THETA, thetas[-1]]
         n_sweep = 50
-    rows = measure_default(thetas, table, REF_REPEATS)
-    wp = measure_wp(wp_thetas, table, REF_REPEATS)
-    old = measure_old(opts.old, thetas, wp_thetas, table)
+    # new, reference and old interleaved slope by slope, so that a change of the machine's
+    # load between them shows in every column alike
+    rows, wp, old = [], [], {"default": [], "wp": []}
+    for th in thetas:
+        rows += measure_default([th], table, REF_REPEATS)
+        old = _add_old(old, measure_old(opts.old, [th], [], table))
+    for th in wp_thetas:
+        wp += measure_wp([th], table, REF_REPEATS)
+        old = _add_old(old, measure_old(opts.old, [], [th], table))
     sweep = measure_sweep(n_sweep)
     floor = measure_floor(MAIN_THETA)
     up1 = uptime()

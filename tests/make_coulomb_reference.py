@@ -5,8 +5,9 @@ friction μ_w, de Ryck et al. Sect. 4.2.2) by the independent quadrature computa
 Entries: θ = 21°, 22.6°, 28° × μ_w = 0.5, 0.3 (< μs), 0.2; μ_w = 0.7 > μ2 at 22.6° (the
 rough wall: it must reproduce ``rough_quadrature.json``); and μ_w = 0.1, 0.05, 0.02 at
 22.6°, towards the side-wall limit ``h_max -> W (tanθ - μs)/μ_w`` (quad_matching's
-docstring, "Coulomb wall").  Every combination has a finite h_max (``status`` "ok"); a
-failed one would be stored with its status and message and no numbers.
+docstring, "Coulomb wall"); ``NEAR_MU_S`` and ``NEAR_BOUNDARY`` (below).  An entry where
+the construction has no solution is stored with ``status`` "failed", its message and no
+numbers.
 
 Each entry is computed at ``n_sub = 8``, ``pilot_tol = 1e-8`` (its ``err``: the
 Richardson bound ``|S - S_16|``, absolute, in the scalar's unit) and again at
@@ -40,8 +41,17 @@ import quad_matching as qm  # noqa: E402
 PATH = os.path.join(HERE, "data", "coulomb_quadrature.json")
 MU_S, MU_2, I0 = 0.38, 0.64, 0.28
 HALF_WIDTH, DIAMETER, G = 0.05, 0.5e-3, 9.81
+#: Next to μs (tan θ = 0.3889, 0.4877): the Bagnold line meets the wall condition within
+#: η ~ 1e-7 of the surface (δ_B ~ -1e-10), where the lines with δ < 0 have a narrow window
+#: E < 0 that the event sampling of a long step misses.
+NEAR_MU_S = [(21.25, 0.5), (21.25, 0.4), (26.0, 0.4)]
+#: Just inside start regime (b) (μ_w a little below sqrt(μ2² - tan²θ)): a start where the
+#: root δ_B lies next to the edge where the lines stop ending on the wall, and two slopes
+#: where no line from h_B ends on the wall where it holds (status "failed": no start).
+NEAR_BOUNDARY = [(26.155, 0.4), (31.04, 0.2), (26.159, 0.4), (29.234, 0.3)]
 ENTRIES = ([(th, mw) for th in (21.0, 22.6, 28.0) for mw in (0.5, 0.3, 0.2)]
-           + [(22.6, 0.7)] + [(22.6, mw) for mw in (0.1, 0.05, 0.02)])
+           + [(22.6, 0.7)] + [(22.6, mw) for mw in (0.1, 0.05, 0.02)]
+           + NEAR_MU_S + NEAR_BOUNDARY)
 #: The table's settings (as rough_quadrature.json) and the convergence runs.
 N_SUB, PILOT_TOL = 8, 1e-8
 CHECKS = [(4, 1e-7), (8, 1e-7)]

@@ -190,15 +190,27 @@ def test_sweep_weak_wall_row_is_no_steady_flow():
     assert np.isnan(r["h_max"][0]) and r["h_max"][1] > 0
 
 
-#: Known failures of the Coulomb engine (issue 14, open): slopes next to the start-regime
-#: boundary μ_w = sqrt(μ2² - tan²θ) (NO_TANGENCY, -21), and next to μs (OUTER_FAILED, -22).
-#: Measured on a 50-slope x 5-wall sweep: 18 of 250 points.  Strict: a fix makes them pass.
-KNOWN_FAILURES = [(31.04, 0.2), (29.234, 0.3), (26.159, 0.4), (20.833, 0.3)]
+#: Points that failed before the end scan of δ < 0 lines (tangency._first_end): next to μs
+#: (the window E < 0 of those lines, η ~ 1e-7, stepped over) and next to the start-regime
+#: boundary (a Newton step accepted across the edge where the lines stop ending on the wall).
+FORMERLY_FAILING = [(31.04, 0.2), (20.833, 0.3), (21.0, 0.5), (29.0195, 0.3),
+                    (math.degrees(math.atan(0.381)), 0.5), (math.degrees(math.atan(0.381)), 0.4)]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14: Coulomb engine fails near the regime "
-                                       "boundary and near mu_s (closing note)")
-@pytest.mark.parametrize("theta, mu_w", KNOWN_FAILURES)
-def test_known_failures(theta, mu_w):
+@pytest.mark.parametrize("theta, mu_w", FORMERLY_FAILING)
+def test_solves_next_to_mu_s_and_to_the_regime_boundary(theta, mu_w):
     r = api.solve_channel(theta, wall="coulomb", mu_w=mu_w, profiles=False)
     assert r.status == "ok", r.message
+    # h_max > the rough wall's (a smoother wall holds a deeper zone), the wall slips
+    ro = api.solve_channel(theta, profiles=False)
+    assert r.h_max > ro.h_max and 0.0 < r.w_wall_surface < r.v_max
+
+
+def test_sweep_reports_no_start_with_its_kernel_code():
+    import importlib
+
+    sw = importlib.import_module("granflow_fast.sweep")
+    r = gf.sweep([26.159, 26.155], wall="coulomb", mu_w=0.4, progress=False)
+    assert list(r["kernel_status"]) == [-24, 0]
+    assert list(r["status"]) == [sw.STATUS_CODES["failed"], sw.STATUS_CODES["ok"]]
+    assert "has no start" in sw.KERNEL_MESSAGES[-24]

@@ -20,15 +20,13 @@ HWALL_FACTOR = 2.0
 with open(os.path.join(os.path.dirname(__file__), "data", "coulomb_quadrature.json")) as _fh:
     TABLE = json.load(_fh)
 ENTRIES = [e for e in TABLE["entries"] if e.get("status", "ok") == "ok"]
-#: Known failure of the engine (issue 14, open): next to both μs and the start-regime boundary
-#: (μ_w = 0.5 against sqrt(μ2² - tan²θ) = 0.512 at 21°) the march fails (OUTER_FAILED).
-KNOWN = {(21.0, 0.5)}
+#: Entries where the reference finds no line from h_B that ends on the wall where the wall
+#: holds it (just inside start regime (b), paper-notes §10).
+NO_START = [e for e in TABLE["entries"] if e.get("status") == "failed"]
 
 
 def _param(e):
-    marks = ([pytest.mark.xfail(strict=True, reason="issue 14: known Coulomb engine failure")]
-             if (e["theta_deg"], e["mu_w"]) in KNOWN else [])
-    return pytest.param(e, marks=marks, id=f"{e['theta_deg']:g}-{e['mu_w']:g}")
+    return pytest.param(e, id=f"{e['theta_deg']:g}-{e['mu_w']:g}")
 
 
 def test_the_table_covers_the_claim():
@@ -53,3 +51,19 @@ def test_default_settings_within_rel_accuracy(entry):
         allowed = acc * abs(entry[name]) + entry["err"][name]
         assert abs(getattr(r, name) - entry[name]) <= allowed, (name, getattr(r, name),
                                                                  entry[name])
+
+
+def test_the_table_has_starts_and_no_starts_next_to_the_regime_boundary():
+    near = [e for e in TABLE["entries"] if 0.0 < e["mu_w_critical"] - e["mu_w"] < 0.02]
+    assert any(e["status"] == "ok" for e in near) and len(NO_START) >= 2
+    for e in NO_START:
+        assert "no line ends" in e["message"] and 0.0 < e["mu_w_critical"] - e["mu_w"] < 0.02
+
+
+@pytest.mark.parametrize("entry", [_param(e) for e in NO_START])
+def test_no_start_where_the_reference_has_none(entry):
+    # the engine and the reference agree that the construction has no start: a result with
+    # a status and a message, no numbers
+    r = api.solve_channel(entry["theta_deg"], wall="coulomb", mu_w=entry["mu_w"])
+    assert r.status == "failed" and "has no start" in r.message, r.message
+    assert math.isnan(r.h_max) and math.isnan(r.q)

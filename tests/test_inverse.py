@@ -43,9 +43,7 @@ def test_noslip_flux_has_one_maximum():
     (_theta(MU_2 - 1e-3), "rough", {}),
     (22.6, "no-slip", {}),
     (_theta(MU_S + 1e-3), "no-slip", {}),
-    pytest.param(27.0, "coulomb", {"mu_w": 0.3}, marks=pytest.mark.xfail(
-        strict=True, reason="issue 14: a forward Coulomb solve on the search path fails "
-                            "(the engine's known failures near the regime boundary)")),
+    (27.0, "coulomb", {"mu_w": 0.3}),
 ])
 def test_recovers_theta_from_the_forward_flux(theta, wall, kw):
     fwd = api.solve_channel(theta, wall=wall, half_width=0.04, **kw)

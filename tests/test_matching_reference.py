@@ -265,8 +265,8 @@ def test_reference_trace_is_the_compiled_trace(v, delta, rtol):
 
 def test_reference_settings_are_the_engines():
     # the same algorithm: the reference restates the compiled engine's settings
-    names = ["INNER_RTOL_FACTOR", "NEWTON_MAX", "ACCEPT", "CURVATURE_SAFETY", "GROW",
-             "MAX_BRACKET", "MAX_SHOOT_ITER", "START_SLACK", "Z_SPAN", "OUTER_MAX_STEPS",
+    names = ["INNER_RTOL_FACTOR", "NEWTON_MAX", "ACCEPT", "CURVATURE_SAFETY", "SR1_MIN_STEP",
+             "GROW", "MAX_BRACKET", "MAX_SHOOT_ITER", "START_SLACK", "Z_SPAN", "OUTER_MAX_STEPS",
              "SWITCH_REACH", "SWITCH_FIRST", "SWITCH_SHRINK", "MAX_SWITCHES", "ATOL_Z",
              "ATOL_PSI", "ATOL_WQ", "FIRST_STEP_PROBE", "FIRST_STEP_FACTOR", "PROFILE_SUB",
              "WALL_DEPTH_CHECK"]
@@ -365,7 +365,10 @@ def test_psi_decreases_to_minus_infinity(theta):
     bag = h < p.h_bagnold
     assert np.all(psi[bag] == psi[0])
     assert psi[0] == pytest.approx(math.log(r.v_star), rel=1e-12)
-    assert np.all(np.diff(psi[~bag]) < 0.0) and psi[-1] == -np.inf and h[-1] == p.h_max
+    assert np.all(np.diff(psi[~bag]) < 0.0) and psi[-1] == -np.inf
+    # (the profile's last depth and h_max are two exponentials of z_max: 1 ulp apart at
+    # μ2 - tanθ = 1e-4)
+    assert h[-1] == pytest.approx(p.h_max, rel=1e-15)
 
 
 @pytest.mark.slow

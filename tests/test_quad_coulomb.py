@@ -34,10 +34,14 @@ with open(os.path.join(_DATA, "coulomb_quadrature.json")) as _fh:
     TABLE = json.load(_fh)
 with open(os.path.join(_DATA, "rough_quadrature.json")) as _fh:
     ROUGH = {e["theta_deg"]: e for e in json.load(_fh)["slopes"]}
-ENTRIES = {(e["theta_deg"], e["mu_w"]): e for e in TABLE["entries"]}
+#: (the table's "failed" entries, where the construction has no start, are checked in
+#: test_coulomb_vs_quadrature.py)
+ENTRIES = {(e["theta_deg"], e["mu_w"]): e for e in TABLE["entries"] if e["status"] == "ok"}
 THETAS = sorted({th for th, _ in ENTRIES})
 #: Tolerance of the ODE lines against the quadrature lines.
 TOL_LINE = 1e-10
+#: Step limit (in the arc-length parameter) of the ODE lines next to the regime bound.
+MAX_STEP_NEAR = 1e-2
 
 
 def _tan(theta):
@@ -48,7 +52,7 @@ def _v_star(theta):
     return next(e["v_star"] for (th, _), e in ENTRIES.items() if th == theta)
 
 
-def _ode_end(theta, B, v, mu_w, eta_stop=0.0):
+def _ode_end(theta, B, v, mu_w, eta_stop=0.0, max_step=math.inf):
     """Eqs. 22–24 in ``ξ = X/H``, ``η = Y/H`` from the axis ``(0, 1)`` with α = 0, until
     ``μ cos α = sqrt(max(μ² - μ_w², 0))`` (the wall condition, Sect. 4.2.2).
 
@@ -78,7 +82,7 @@ def _ode_end(theta, B, v, mu_w, eta_stop=0.0):
     wall.terminal = surface.terminal = True
     wall.direction = surface.direction = -1
     sol = solve_ivp(fun, (0.0, 1e4), [0.0, 1.0, 0.0, 0.0], method="DOP853", rtol=1e-13,
-                    atol=1e-16, events=[wall, surface])
+                    atol=1e-16, events=[wall, surface], max_step=max_step)
     assert sol.status == 1, sol.message
     if sol.t_events[0].size == 0:
         return None
@@ -212,7 +216,10 @@ def test_stored_start(key):
     # (δ_B, v*) of Eqs. 22–24 ends on the wall x = a (ξ = ξ_s from highprec), at y_B
     assert e["delta_B"] < 0.0 and e["eta_c"] > 0.0
     B = (qm._Law(theta, MU_S, MU_2, 0.28).beta_star(v) - e["delta_B"]) / v
-    xi, eta, _ = _ode_end(theta, B, v, mu_w)
+    # next to the regime bound the window E < 0 of this line is narrow (Δη ~ 1e-5): scipy
+    # samples events at step ends only, so the ODE's steps are limited there
+    near = e["mu_w_critical"] - mu_w < 0.02
+    xi, eta, _ = _ode_end(theta, B, v, mu_w, max_step=MAX_STEP_NEAR if near else math.inf)
     assert xi == pytest.approx(xi_s, rel=TOL_LINE)
     assert eta * e["h_bagnold"] == pytest.approx(e["y_B"], rel=1e-9)
     assert e["y_B"] / e["h_bagnold"] < e["eta_c"]  # the flatter line ends higher
@@ -237,7 +244,7 @@ def test_self_convergence_bounds(key):
             assert abs(run[name] / e[name] - 1.0) <= 1e-9, name
 
 
-@pytest.mark.parametrize("theta", THETAS)
+@pytest.mark.parametrize("theta", [th for th in THETAS if th in ROUGH])
 def test_h_max_decreases_with_mu_w_to_the_rough_limit(theta):
     rough = ROUGH[theta]
     rows = sorted((mw, e) for (th, mw), e in ENTRIES.items() if th == theta and mw < MU_2)

@@ -439,6 +439,9 @@ KERNEL_MESSAGES = {
     -22: "the march in depth did not reach the end of the flow (v -> 0)",
     -23: ("invariant violated: the wall depth of the last line differs between the march and "
           "its shooting"),
+    -24: ("no iso-line from h_Bagnold ends on the Coulomb wall where the wall can hold it: "
+          "the construction has no start here (a wall just weaker than mu_w = "
+          "sqrt(mu_2^2 - tan^2 theta); docs/paper-notes.md section 10)"),
 }
 
 

@@ -57,6 +57,9 @@ NEWTON_MAX = 8
 ACCEPT = 0.1
 #: Safety factor on the curvature remembered from earlier shootings.
 CURVATURE_SAFETY = 4.0
+#: The predictor's SR1 update is skipped over steps in (z, v) shorter than this, relative
+#: (see _remember).
+SR1_MIN_STEP = 1e-6
 #: Fallback bracketing: growth of the bracket and iteration limits.
 GROW = 2.0
 MAX_BRACKET = 200
@@ -114,6 +117,9 @@ OUTER_FAILED = -22
 #: 2e-3 for rtol 1e-10 ... 1e-3).
 WALL_DEPTH_MISMATCH = -23
 WALL_DEPTH_CHECK = 1e-5
+#: A weak Coulomb wall (start regime (b)) where no line from h_B ends on the wall where the
+#: wall holds it: the construction has no start (docs/paper-notes.md §10).
+NO_START = -24
 
 # Slots of the shooting result `res`.
 R_DELTA = 0
@@ -223,7 +229,12 @@ def make_matching(K, T=None):
             r1 = y1 - (model[M_H11] * s1 + model[M_H12] * s2)
             r2 = y2 - (model[M_H12] * s1 + model[M_H22] * s2)
             den = r1 * s1 + r2 * s2
-            if abs(den) > 1e-8 * math.hypot(r1, r2) * math.hypot(s1, s2):
+            # skipped over a step too short for the gradients' difference to be more than
+            # the traces' noise (e.g. v_sw and sqrt(v_sw)² at the part A -> B switch, one
+            # ulp apart): it would put noise/ulp into the Hessian
+            s_norm = math.hypot(s1, s2)
+            if (s_norm > SR1_MIN_STEP * (1.0 + abs(z) + abs(v))
+                    and abs(den) > 1e-8 * math.hypot(r1, r2) * s_norm):
                 model[M_H11] += r1 * r1 / den
                 model[M_H12] += r1 * r2 / den
                 model[M_H22] += r2 * r2 / den
@@ -252,6 +263,8 @@ def make_matching(K, T=None):
         res[R_GV] = out[tg.G_V]
         res[R_ETA_D] = out[tg.ETA_DELTA]
         res[R_ETA_V] = out[tg.ETA_V]
+        # a root whose line gave no usable end (NaN) is not a root
+        return math.isfinite(res[R_AREA]) and math.isfinite(res[R_ETA])
 
     @njit(cache=False, error_model="numpy", inline="always")
     def _settle_surface(out, res):
@@ -334,8 +347,13 @@ def make_matching(K, T=None):
             step = -r / gd
             if d_prev == d_prev and d != d_prev:
                 c2 = abs((gd - gd_prev) / (d - d_prev)) / (gd * gd)
-            if 0.5 * c2 * r * r <= cfg[G_ACCEPT] * rtol:
-                _settle(d, step, out, res)
+            # (with δ < 0 allowed, a root below d must be bracketed by a line with r > 0:
+            # r(δ) ends below, at the δ where the lines stop ending on the wall, and the
+            # curvature c2 does not see that edge)
+            if (0.5 * c2 * r * r <= cfg[G_ACCEPT] * rtol
+                    and (model[M_NEG] == 0.0 or step >= 0.0 or r_lo == r_lo)):
+                if not _settle(d, step, out, res):
+                    break
                 if c2 < math.inf and it > 0:
                     model[M_C2] = c2
                 _remember(z, v, res[R_DELTA], res, model)
@@ -356,6 +374,40 @@ def make_matching(K, T=None):
     def _shoot_bracket(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg, d_min,
                        lo, r_lo, hi, r_hi):
         # Illinois regula falsi on r(δ) (decreasing), from what Newton left
+        if not r_lo == r_lo and model[M_NEG] != 0.0 and not r_hi == r_hi:
+            # neither side known: a line with δ >= 0 (c0 <= 0) always ends at the wall
+            st = _trace_counted(0.0, v, tan_theta, p, rtol, tw, out, counters, cfg)
+            if st != ch.OK:
+                counters[C_STATUS] = SHOOT_FAILED
+                return SHOOT_FAILED
+            r = _residual(z, out)
+            if r > 0.0:
+                lo = 0.0
+                r_lo = r
+            else:
+                hi = 0.0
+                r_hi = r
+        if not r_lo == r_lo and model[M_NEG] != 0.0 and r_hi == r_hi:
+            # a weak Coulomb wall's start: the lines below some δ_c turn back before the
+            # wall holds them, and r rises like a square root towards δ_c; bisect between
+            # lo (d_min, or a line that turns back) and hi (r < 0) for a line with r > 0
+            for _ in range(MAX_SHOOT_ITER):
+                d = 0.5 * (lo + hi)
+                if not lo < d < hi:
+                    break
+                st = _trace_counted(d, v, tan_theta, p, rtol, tw, out, counters, cfg)
+                if st != ch.OK:
+                    lo = d
+                    continue
+                r = _residual(z, out)
+                if r > 0.0:
+                    lo = d
+                    r_lo = r
+                    break
+                hi = d
+                r_hi = r
+            if not r_lo == r_lo:
+                return NO_TANGENCY  # r < 0 up to δ_c: no line from here meets the wall
         if not r_lo == r_lo:
             # lower end: δ = d_min, or just above it when β_max < β* (ξ_t large there; a
             # line too close to β_max may exhaust the step limit: back off tenfold)
@@ -407,8 +459,16 @@ def make_matching(K, T=None):
             r = _residual(z, out)
             gd = out[tg.G_DELTA]
             step = -r / gd if gd < 0.0 and math.isfinite(gd) else 0.0
-            if abs(r) <= cfg[G_ACCEPT] * rtol or hi - lo <= 4e-16 * hi:
-                _settle(d, step, out, res)
+            collapsed = hi - lo <= 4e-16 * abs(hi)
+            if collapsed and abs(r) > START_SLACK * rtol:
+                # the bracket closed on a jump of r, not a root (a weak Coulomb wall:
+                # the end of the lines vanishes there, paper-notes §10)
+                counters[C_STATUS] = NO_TANGENCY
+                return NO_TANGENCY
+            if abs(r) <= cfg[G_ACCEPT] * rtol or collapsed:
+                if not _settle(d, step, out, res):
+                    counters[C_STATUS] = SHOOT_FAILED
+                    return SHOOT_FAILED
                 _remember(z, v, res[R_DELTA], res, model)
                 return ch.OK
             if r > 0.0:
@@ -579,6 +639,8 @@ def make_matching(K, T=None):
                 model[M_N] = 0.0
                 model[M_NEG] = 1.0
                 st = shoot(v0, z_B, tan_theta, p, rtol_in, tw, out, res, model, counters, cfg)
+                if st == NO_TANGENCY:
+                    return NO_START, scalars, counters, steps, prof[:0]
                 if st != ch.OK:
                     return st, scalars, counters, steps, prof[:0]
                 y[3] = math.exp(z_B) * res[R_ETA]

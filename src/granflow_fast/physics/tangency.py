@@ -86,6 +86,16 @@ N_GAUSS = 3
 _gx, _gw = np.polynomial.legendre.leggauss(N_GAUSS)
 GAUSS_X = 0.5 * (_gx + 1.0)
 GAUSS_W = 0.5 * _gw
+#: A line with δ < 0 (c0 > 0) at a Coulomb wall: its end E(u) = 0 in phase 2 is found by a
+#: scan of E (an explicit function of u) at END_SCAN_PER_DECADE points per decade of u from
+#: the switch down, before the line is integrated (see ``_first_end``); at most
+#: END_SCAN_MAX points (40 decades).
+END_SCAN_PER_DECADE = 16
+END_SCAN_RATIO = 10.0 ** (-1.0 / END_SCAN_PER_DECADE)
+END_SCAN_MAX = 40 * END_SCAN_PER_DECADE
+#: Iterations of the bisection of that end, and of the golden-section minimisation of a dip.
+END_BISECT_MAX = 200
+END_DIP_ITER = 60
 
 # Slots of the output array of trace_tangency.
 XI = 0          # ξ_t = x_t/h
@@ -186,6 +196,100 @@ def make_tangency(K):
         s2 = mu * mu - mu_w * mu_w
         return math.sqrt(s2) if s2 > 0.0 else 0.0
 
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _end_parts(u, c0, tan_theta, beta, v, p):
+        # f/η and μ(I) on the line (β, c0) at depth η = u² (Eqs. 26-27)
+        I = I_ref(p) * v / u
+        fe = c0 / (u * u) + tan_theta + 2.0 * beta * u * Jn_I(I, p)
+        return fe, mu_I(I, p)
+
+    @njit(cache=False, error_model="numpy")
+    def _end_value(u, args):
+        # E(u) = f/η - μ cos α_w, the end condition in phase 2 (u > 0)
+        c0, tan_theta, beta, v, p, mu_w = args
+        fe, m = _end_parts(u, c0, tan_theta, beta, v, p)
+        return fe - _wall_angle(m, mu_w)
+
+    @njit(cache=False, error_model="numpy")
+    def _bisect_end(lo, hi, args):
+        # E(lo) <= 0 < E(hi), lo < hi: bisection to the sign change (no secant step can
+        # leave the bracket for the window's far edge)
+        for _ in range(END_BISECT_MAX):
+            mid = 0.5 * (lo + hi)
+            if not lo < mid < hi:
+                break
+            if _end_value(mid, args) <= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        return hi
+
+    @njit(cache=False, error_model="numpy")
+    def _dip_min(a, b, args):
+        # golden-section minimum of E on [a, b] (a dip of the scan): (u, E(u))
+        g = 0.3819660112501051
+        x1 = a + g * (b - a)
+        x2 = b - g * (b - a)
+        f1 = _end_value(x1, args)
+        f2 = _end_value(x2, args)
+        for _ in range(END_DIP_ITER):
+            if f1 <= 0.0 or f2 <= 0.0:
+                break
+            if f1 < f2:
+                b = x2
+                x2 = x1
+                f2 = f1
+                x1 = a + g * (b - a)
+                f1 = _end_value(x1, args)
+            else:
+                a = x1
+                x1 = x2
+                f1 = f2
+                x2 = b - g * (b - a)
+                f2 = _end_value(x2, args)
+        return (x1, f1) if f1 < f2 else (x2, f2)
+
+    @njit(cache=False, error_model="numpy")
+    def _first_end(u_top, c0, tan_theta, beta, v, p, mu_w):
+        """The end of a line with ``c0 > 0`` (δ < 0) at a Coulomb wall in phase 2: the
+        first ``u < u_top`` where ``E(u) = f/η - μ cos α_w = 0``, or 0.0 if the line turns
+        back (``f/η = μ``, ``cos α = 1``) before any.
+
+        With ``c0 > 0``, E has a window E < 0 between two roots (``c0/η`` and μ(I) both
+        grow towards the surface, on the scales ``η ~ c0`` and ``I ~ I0``), which the
+        event sampling of a long step near the surface steps over; E depends on u alone,
+        so it is scanned here, ``END_SCAN_PER_DECADE`` points per decade of u, and each
+        dip of the samples (all positive) is minimised (golden section) in case the
+        window lies between two samples.  The first sign change is then bisected.  A
+        window shallower than the minimisation's resolution (a nearly tangential pair
+        of roots) is missed: the line then counts as turning back.  The scan ends where
+        the line turns back: ``E > f/η - μ >= 0`` there and below (``f/η -> inf`` at the
+        surface).
+        """
+        args = (c0, tan_theta, beta, v, p, mu_w)
+        u_2 = u_top            # two samples back
+        u_1 = u_top            # the last sample
+        e_2 = math.inf
+        e_1 = _end_value(u_top, args)
+        for _ in range(END_SCAN_MAX):
+            u = u_1 * END_SCAN_RATIO
+            fe, m = _end_parts(u, c0, tan_theta, beta, v, p)
+            e = fe - _wall_angle(m, mu_w)
+            if e <= 0.0:
+                return _bisect_end(u, u_1, args)
+            if e_1 < e_2 and e_1 <= e:
+                # a dip at u_1: E may go below 0 between u and u_2
+                u_m, e_m = _dip_min(u, u_2, args)
+                if e_m <= 0.0:
+                    return _bisect_end(u_m, u_2, args)
+            if fe >= m:
+                return 0.0
+            u_2 = u_1
+            e_2 = e_1
+            u_1 = u
+            e_1 = e
+        return 0.0
+
     @njit(cache=False, error_model="numpy")
     def ev_end1(w, y, tan_theta, beta, v, c0, mu_H, p, db_dv, dc0_dd, dc0_dv, dmu_H, mu_w):
         # the end of the line at the wall, cos α = cos α_w: f/η - μ cos α_w (f/η = μ cos α);
@@ -232,11 +336,10 @@ def make_tangency(K):
             if math.isinf(mu_w):
                 return tan_theta
             return tan_theta - _wall_angle(K.mu_surface(p), mu_w)
-        I = I_ref(p) * v / u
-        fe = c0 / (u * u) + tan_theta + 2.0 * beta * u * Jn_I(I, p)
+        fe, m = _end_parts(u, c0, tan_theta, beta, v, p)
         if math.isinf(mu_w):
             return fe
-        return fe - _wall_angle(mu_I(I, p), mu_w)
+        return fe - _wall_angle(m, mu_w)
 
     phase2 = make_solver(rhs2, events=(ev_end2,), inplace=True)
 
@@ -286,7 +389,8 @@ def make_tangency(K):
         (``mu_w = inf``) or wherever ``μ(I) <= μ_w``.
 
         Writes the ``out`` slots (``XI`` ... ``KIND``; ``NFEV`` is accumulated) and returns
-        a status: ``ch.OK``, ``ch.DOES_NOT_RISE`` (``β >= β_max``, Eq. 25) or
+        a status: ``ch.OK``, ``ch.DOES_NOT_RISE`` (``β >= β_max``, Eq. 25, or a line with
+        δ < 0 that turns back before a Coulomb wall holds it, see ``_first_end``) or
         ``ch.TRACE_FAILED``.  A line with ``δ = 0`` reaches the free surface
         (``KIND = REACHED_SURFACE``, ``η_t = 0``); there ``∂ξ_t/∂δ`` is ``-inf``
         (``ξ_s - ξ_t ~ δ ln(1/δ)``) and the other sensitivities are not formed (NaN).
@@ -328,15 +432,23 @@ def make_tangency(K):
             return ch.OK
         if st != 0:
             return ch.TRACE_FAILED
-        # phase 2 from η = ETA_SWITCH (a fixed end: no event to move)
+        # phase 2 from η = ETA_SWITCH (a fixed end: no event to move), to the surface or,
+        # for δ < 0 at a Coulomb wall, to the end the scan of E finds
+        u_stop = 0.0
+        if c0 > 0.0 and not math.isinf(mu_w):
+            u_stop = _first_end(math.sqrt(ETA_SWITCH), c0, tan_theta, beta, v, p, mu_w)
+            if u_stop == 0.0:
+                return ch.DOES_NOT_RISE  # it turns back before the wall holds it
         for i in range(N_STATE):
             tw.y0[i] = y[i]
         tw.terminal[0] = 1
         st2, u_end, nfev2, _ = phase2.integrate(
-            math.sqrt(ETA_SWITCH), 0.0, tw.y0, args, rtol * NORM, tw.atol, 0.0, math.inf,
+            math.sqrt(ETA_SWITCH), u_stop, tw.y0, args, rtol * NORM, tw.atol, 0.0, math.inf,
             ch.MAX_STEPS, tw.direction, tw.terminal, ch.N_SUB, tw.ws2)
         out[NFEV] += nfev2
         y = tw.ws2.y
+        if st2 == 0 and u_stop > 0.0:
+            st2 = 1  # the end the scan found
         if st2 == 0:
             nan = math.nan
             _finish(out, y[0], 0.0, y[1], -math.inf, nan, nan, nan, nan, ch.REACHED_SURFACE)

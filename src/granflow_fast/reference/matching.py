@@ -116,6 +116,7 @@ GAUSS_W = [float(x) for x in 0.5 * _gw]
 NEWTON_MAX = 8
 ACCEPT = 0.1
 CURVATURE_SAFETY = 4.0
+SR1_MIN_STEP = 1e-6
 GROW = 2.0
 MAX_BRACKET = 200
 MAX_SHOOT_ITER = 100
@@ -520,7 +521,9 @@ class _Shooter:
             r1 = y1 - (m["h11"] * s1 + m["h12"] * s2)
             r2 = y2 - (m["h12"] * s1 + m["h22"] * s2)
             den = r1 * s1 + r2 * s2
-            if abs(den) > 1e-8 * math.hypot(r1, r2) * math.hypot(s1, s2):
+            s_norm = math.hypot(s1, s2)
+            if (s_norm > SR1_MIN_STEP * (1.0 + abs(z) + abs(v))
+                    and abs(den) > 1e-8 * math.hypot(r1, r2) * s_norm):
                 m["h11"] += r1 * r1 / den
                 m["h12"] += r1 * r2 / den
                 m["h22"] += r2 * r2 / den
