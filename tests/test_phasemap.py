@@ -136,7 +136,8 @@ def test_field_pixels_equal_single_shootings(field):
             d = np.full(1, np.nan)
             e = np.empty(1)
             st = np.empty(1, dtype=np.int64)
-            mz.builtin_shoot_many(t, P, field["rtol"], np.array([v]), np.array([z]), d, e, st)
+            mz.builtin_shoot_many(t, P, field["rtol"], math.inf, np.array([v]), np.array([z]),
+                                  d, e, st)
             want_code = {ch.OK: 0, mz.NO_TANGENCY: 1, mz.SHOOT_FAILED: 2}[st[0]]
             assert field["code"][i, j] == want_code
             if math.isnan(d[0]):
@@ -170,6 +171,46 @@ def test_field_is_tangent_to_the_rough_wall_solution(field):
     m = pm.matching_field(22.6, z=[zb - 0.3], psi=[field["psi_star"]], solution=False)
     assert np.isnan(m["dpsi_dlnh"][0, 0])
     assert pm.FIELD[m["code"][0, 0]] == "no_tangency"
+
+
+@pytest.mark.parametrize("mu_w", [0.3, 0.5])
+def test_coulomb_field_is_tangent_to_its_solution(mu_w):
+    """As the rough-wall test, for a Coulomb wall in start regime (b) (0.3 < sqrt(μ2² -
+    tan²θ) = 0.486 at 22.6°: lines with δ < 0 from the start) and in regime (a) (0.5)."""
+    f = pm.matching_field(22.6, res=(4, 4), wall="coulomb", mu_w=mu_w)
+    assert f["wall"] == "coulomb" and f["mu_w"] == mu_w
+    z, psi = f["solution_z"], f["solution_psi"]
+    zb, zmax = f["z_bagnold"], f["z_max"]
+    idx = [k for k in np.nonzero((z > zb + 0.2) & (z < zmax - 0.2))[0][::6]][:4]
+    assert len(idx) >= 3
+    for k in idx:
+        near = slice(k - 3, k + 4)
+        slope = np.polyfit(z[near] - z[k], psi[near], 4)[-2]
+        m = pm.matching_field(22.6, z=[z[k]], psi=[psi[k]], solution=False, rtol=1e-10,
+                              wall="coulomb", mu_w=mu_w)
+        assert m["dpsi_dlnh"][0, 0] == pytest.approx(slope, rel=1e-5)
+    # the Coulomb depth differs from the rough wall's (a smoother wall, a deeper zone)
+    assert zmax > math.log(gf.solve_channel(22.6, profiles=False).h_max_over_a)
+
+
+def test_coulomb_field_at_mu_2_is_the_rough_field(field):
+    # μ_w >= μ2 = μ(I -> ∞): every line ends tangent, the same shootings bit for bit
+    c = pm.matching_field(22.6, res=(12, 10), wall="coulomb", mu_w=0.7, solution=False)
+    assert np.array_equal(c["dpsi_dlnh"], field["dpsi_dlnh"], equal_nan=True)
+    assert np.array_equal(c["code"], field["code"])
+
+
+def test_cli_coulomb_field(tmp_path, capsys):
+    f_out = tmp_path / "c.npz"
+    assert cli.main(["phase", "--matching", "--theta", "22.6", "--res", "4", "--wall",
+                     "coulomb", "--mu-w", "0.3", "--out", os.fspath(f_out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["wall"] == "coulomb" and summary["mu_w"] == 0.3
+    f = pm.load_map(f_out)
+    assert f["wall"] == "coulomb" and f["mu_w"] == 0.3 and f["dpsi_dlnh"].shape == (4, 4)
+    png = tmp_path / "c.png"
+    pm.plot_matching_field(f, png)
+    assert png.stat().st_size > 0
 
 
 def test_no_tangency_is_nan():
@@ -246,6 +287,10 @@ def test_cli_fig4_still_works(tmp_path, capsys):
     ["--theta-range", "21:nan"], ["--psi-range", "-3"], ["--psi-range", "1:-1"],
     ["--res", "0"], ["--res", "ten"], ["--theta", "22", "--theta-range", "21:30"],
     ["--matching"], ["--res", "4", "--out", "/nonexistent/dir/m.npz"],
+    ["--matching", "--theta", "22.6", "--wall", "coulomb"],
+    ["--matching", "--theta", "22.6", "--mu-w", "0.3"],
+    ["--matching", "--theta", "22.6", "--wall", "coulomb", "--mu-w", "-0.1"],
+    ["--wall", "coulomb", "--mu-w", "0.3"],
 ])
 def test_cli_phase_bad_input_exit_2(argv, tmp_path, capsys):
     out = tmp_path / "x.npz"
@@ -264,8 +309,9 @@ def test_a_failed_shooting_is_not_reported_as_no_tangency():
     for v, z, want in ((math.nan, -2.0, kp.FIELD_SHOOT_FAILED),
                        (0.1, math.nan, kp.FIELD_SHOOT_FAILED),
                        (0.1, -50.0, kp.FIELD_NO_TANGENCY)):
-        dpsi, delta, code = kp.matching_pixel(addr, t, P, 1e-8, v, z, np.empty(1),
+        dpsi, delta, code = kp.matching_pixel(addr, t, P, 1e-8, math.inf, v, z,
                                               np.empty(1), np.empty(1), np.empty(1),
+                                              np.empty(1),
                                               np.empty(1, dtype=np.int64))
         assert code == want and math.isnan(dpsi) and math.isnan(delta)
 

@@ -125,7 +125,7 @@ def test_shooting_solves_the_residual(theta):
     delta, eta = np.empty_like(z), np.empty_like(z)
     status = np.empty(z.size, np.int64)
     rtol_in = 1e-9
-    mz.builtin_shoot_many(t, P, rtol_in, v, z, delta, eta, status)
+    mz.builtin_shoot_many(t, P, rtol_in, math.inf, v, z, delta, eta, status)
     assert np.all(status == ch.OK)
     for dl, vv, zz, et in zip(delta, v, z, eta):
         st, out = _trace(theta, dl, vv, 1e-12)
@@ -190,7 +190,7 @@ def test_profiles_from_the_march(theta):
     v = np.exp(b.profile_psi[i])
     delta, eta = np.empty_like(z), np.empty_like(z)
     st = np.empty(z.size, np.int64)
-    mz.builtin_shoot_many(t, P, 1e-11, v, z, delta, eta, st)
+    mz.builtin_shoot_many(t, P, 1e-11, math.inf, v, z, delta, eta, st)
     j = i - 40  # profile_h has 40 Bagnold points before the march's samples
     # (the march carries y_t/a outside its error control; near h_B, where y_t -> 0 like δ,
     # its error is absolute, 2e-10 m here)

@@ -682,7 +682,7 @@ def velocity_field(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=N
     delta = np.empty_like(zs)
     eta_t = np.empty_like(zs)
     shoot_many = mz.builtin_shoot_many if builtin else law.matching.shoot_many
-    shoot_many(t, p, rtol_in, vs, np.ascontiguousarray(zs), delta, eta_t,
+    shoot_many(t, p, rtol_in, math.inf, vs, np.ascontiguousarray(zs), delta, eta_t,
                np.empty(zs.size, np.int64))
     hmax_line = None
     for h, v, d in zip(hs, vs, delta):

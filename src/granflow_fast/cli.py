@@ -388,7 +388,8 @@ def _cmd_phase(ns):
     from . import api
 
     map_mode = any(x is not None for x in (ns.theta_range, ns.psi_range, ns.res, ns.out,
-                                           ns.z_range)) or ns.matching
+                                           ns.z_range, ns.mu_w)) or ns.matching
+    map_mode = map_mode or ns.wall != "rough"
     if map_mode:
         return _cmd_phase_map(ns)
     try:
@@ -429,6 +430,8 @@ def _cmd_phase_map(ns):
                 raise ValueError("--matching is at one slope: give --theta, not --theta-range")
             if ns.theta is None:
                 raise ValueError("--matching needs --theta")
+        elif ns.wall != "rough" or ns.mu_w is not None:
+            raise ValueError("--wall and --mu-w go with --matching")
         elif ns.theta is not None:
             raise ValueError("give --theta (Fig. 4) or --theta-range (the map), not both")
         elif ns.z_range is not None:
@@ -445,7 +448,8 @@ def _cmd_phase_map(ns):
                 _check_writable(path, what)
         law = _law_from_ns(ns)
         if ns.matching:
-            m = pm.matching_field(ns.theta, zr, pr, res, law=law,
+            m = pm.matching_field(ns.theta, zr, pr, res, law=law, wall=ns.wall,
+                                  mu_w=ns.mu_w,
                                   rtol=ns.rtol if ns.rtol else pm.DEFAULT_SHOOT_RTOL,
                                   threads=ns.threads)
         else:
@@ -476,6 +480,8 @@ def _cmd_phase_map(ns):
         summary["no_tangency_pixels"] = summary["pixels_by_code"].get("no_tangency", 0)
         summary["shoot_failed_pixels"] = summary["pixels_by_code"].get("shoot_failed", 0)
         summary["theta_deg"] = m["theta_deg"]
+        summary["wall"] = m["wall"]
+        summary["mu_w"] = m["mu_w"] if m["wall"] == "coulomb" else None
     if ns.json:
         print(json.dumps(summary))
     else:
@@ -485,7 +491,8 @@ def _cmd_phase_map(ns):
                   f"{m['threads']} threads, trace rtol {m['trace_rtol']:g})")
             print("pixels: " + ", ".join(f"{k} {v}" for k, v in summary["pixels_by_code"].items()))
         else:
-            print(f"matching ODE direction field at theta = {m['theta_deg']:g} deg: "
+            wall = f", coulomb wall mu_w = {m['mu_w']:g}" if m["wall"] == "coulomb" else ""
+            print(f"matching ODE direction field at theta = {m['theta_deg']:g} deg{wall}: "
                   f"{m['z'].size} x {m['psi'].size} shootings in {m['seconds']:.2f} s; "
                   f"{summary['no_tangency_pixels']} without wall tangency, "
                   f"{summary['shoot_failed_pixels']} failed shootings")
@@ -582,6 +589,10 @@ def build_parser():
                    help="the (ln h/a, psi) direction field of the matching ODE at --theta")
     f.add_argument("--z-range", metavar="A:B", default=None,
                    help="ln(h/a) range of --matching (default around the solution)")
+    f.add_argument("--wall", choices=["rough", "coulomb"], default="rough",
+                   help="the side wall of --matching (coulomb: friction --mu-w)")
+    f.add_argument("--mu-w", type=_finite_float, default=None,
+                   help="Coulomb wall friction of --matching (with --wall coulomb)")
     f.add_argument("--rtol", type=_positive_float, default=None,
                    help="trace tolerance of the map (1e-6) or shooting tolerance (1e-8)")
     f.add_argument("--no-trace", action="store_true",

@@ -207,13 +207,15 @@ def phase_map(theta_range=None, psi_range=None, res=DEFAULT_RES, *, theta_deg=No
 
 
 def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RES, *, z=None,
-                   psi=None, law=None, rtol=DEFAULT_SHOOT_RTOL, threads=None, solution=True):
-    """Direction field of the rough-wall matching ODE at fixed θ (Sect. 4.2.2).
+                   psi=None, law=None, wall="rough", mu_w=None, rtol=DEFAULT_SHOOT_RTOL,
+                   threads=None, solution=True):
+    """Direction field of the matching ODE at fixed θ (Sect. 4.2.2), rough or Coulomb wall.
 
     .. math::  \\frac{dψ}{d\\ln h} = \\frac{β(ψ, h)}{v} - \\frac12,\\qquad v = e^ψ,
 
-    with β = β*(v) - δ from one wall-tangency shooting per pixel (the iso-line from the
-    axis depth h that is tangent to the wall at x = a), at ``z = ln(h/a)``.
+    with β = β*(v) - δ from one shooting per pixel (the iso-line from the axis depth h that
+    is tangent to the wall at x = a, or for a Coulomb wall meets it at α_w =
+    arcsin(min(μ_w/μ, 1)); docs/paper-notes.md §10), at ``z = ln(h/a)``.
 
     Parameters
     ----------
@@ -225,10 +227,14 @@ def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RE
         Pixels ``n_z`` × ``n_psi`` (pixel centres of the ranges).
     z, psi : array_like, optional
         Explicit axes.
+    wall : {"rough", "coulomb"}
+        The side wall; ``"coulomb"`` needs ``mu_w`` (as :func:`~granflow_fast.solve_channel`).
+    mu_w : float, optional
+        The Coulomb wall's friction coefficient.
     rtol : float
         Tolerance of the shootings (default 1e-8).
     solution : bool
-        Also solve the channel (``solve_channel``, rough wall) for the solution curve.
+        Also solve the channel (``solve_channel`` with this wall) for the solution curve.
 
     Returns
     -------
@@ -237,9 +243,13 @@ def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RE
         no iso-line from that depth is tangent to the wall, or the shooting failed),
         ``code`` (n_z, n_psi, int8, :data:`FIELD`: which of the two, 0 where finite),
         ``psi_star``, and with ``solution``: ``solution_z``, ``solution_psi`` (the axis
-        profile ψ(ln h/a)), ``z_bagnold``, ``z_max``; ``kind`` = "matching".
+        profile ψ(ln h/a)), ``z_bagnold``, ``z_max``; ``kind`` = "matching", ``wall``,
+        ``mu_w`` (inf for the rough wall).
     """
     theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+    if wall not in ("rough", "coulomb"):
+        raise ValueError(f"the matching field is for wall='rough' or 'coulomb', got {wall!r}")
+    mu_w_k = api._wall_friction(wall, mu_w)
     law = _law(law)
     n_z, n_p = _res(res)
     rtol = check_rtol(rtol, lo=1e-12, hi=1e-3)
@@ -247,9 +257,9 @@ def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RE
     ps = psi_star(theta_deg, law)
     sol = None
     if solution or z is None or psi is None:
-        r = api.solve_channel(theta_deg, law=law, wall="rough", profiles=True)
+        r = api.solve_channel(theta_deg, law=law, wall=wall, mu_w=mu_w, profiles=True)
         if not r.success:
-            raise ValueError(f"no rough-wall solution at theta = {theta_deg:g} deg: {r.message}")
+            raise ValueError(f"no {wall}-wall solution at theta = {theta_deg:g} deg: {r.message}")
         sol = r
     if z is None:
         zr = _range("z_range", z_range) or (math.log(sol.h_bagnold_over_a) - 0.6,
@@ -270,9 +280,10 @@ def matching_field(theta_deg, z_range=None, psi_range=None, res=DEFAULT_FIELD_RE
     p = np.ascontiguousarray(law.params, dtype=float)
     with numba_threads(threads):
         t0 = time.perf_counter()
-        kp.matching_field(a_s, t, p, rtol, z, psi, dpsi, delta, code, threads)
+        kp.matching_field(a_s, t, p, rtol, mu_w_k, z, psi, dpsi, delta, code, threads)
         seconds = time.perf_counter() - t0
-    res_ = {"kind": "matching", "theta_deg": theta_deg, "z": z, "psi": psi, "dpsi_dlnh": dpsi,
+    res_ = {"kind": "matching", "theta_deg": theta_deg, "wall": wall, "mu_w": mu_w_k,
+            "z": z, "psi": psi, "dpsi_dlnh": dpsi,
             "delta": delta, "code": code.astype(np.int8), "psi_star": ps, "law_params": p.copy(), "law": repr(law),
             "rtol": rtol, "threads": threads, "seconds": seconds}
     if solution:
@@ -434,7 +445,9 @@ def plot_matching_field(f, path):
     ax.set_ylim(psi[0], psi[-1])
     ax.set_xlabel("ln(h/a) [–] (h: depth on the axis, a: half-width)")
     ax.set_ylabel("ψ = ln v [–]")
-    ax.set_title(f"matching ODE direction field, θ = {f['theta_deg']:g}°, "
+    wall = f.get("wall", "rough")
+    wall = f", Coulomb wall μ_w = {f['mu_w']:g}" if wall == "coulomb" else ""
+    ax.set_title(f"matching ODE direction field, θ = {f['theta_deg']:g}°{wall}, "
                  f"{z.size}×{psi.size} shootings")
     ax.legend(handles=handles, fontsize=7, loc="lower left")
     fig.tight_layout()

@@ -741,15 +741,23 @@ def make_matching(K, T=None):
         return ch.OK, scalars, counters, steps, prof[:m]
 
     @njit(cache=False, error_model="numpy")
-    def shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_out):
-        """Shoot at each ``(v, z)``: δ and the tangency depth ``η_t = y_t/h``.
+    def shoot_many(tan_theta, p, rtol, mu_w, vs, zs, delta_out, eta_out, status_out):
+        """Shoot at each ``(v, z)``: δ and the end depth ``η_t = y_t/h`` of the line that
+        meets a wall of friction ``mu_w`` (inf: the rough wall's tangency).
 
-        ``status_out[i]`` is ``ch.OK``, ``NO_TANGENCY`` (no iso-line from this depth is
-        tangent to the wall) or ``SHOOT_FAILED``; δ and η_t are NaN unless ``ch.OK``.
-        Consecutive points share the predictor.
+        ``status_out[i]`` is ``ch.OK``, ``NO_TANGENCY`` (no iso-line from this depth ends
+        on the wall) or ``SHOOT_FAILED``; δ and η_t are NaN unless ``ch.OK``.  Consecutive
+        points share the predictor.  For a wall in start regime (b)
+        (``μ_w < sqrt(μ(I -> ∞)² - tan²θ)``, docs/paper-notes.md §10) lines with δ < 0
+        are allowed, as in :func:`solve_rough`'s march.
         """
         tw, out, res, model, counters = workspaces()
         cfg = DEFAULT_CFG.copy()
+        mu_top = K.mu_surface(p)
+        if mu_w < mu_top:
+            cfg[G_MU_W] = mu_w
+            if mu_w * mu_w < mu_top * mu_top - tan_theta * tan_theta:
+                model[M_NEG] = 1.0
         for i in range(vs.shape[0]):
             st = shoot(max(vs[i], 0.0), zs[i], tan_theta, p, rtol, tw, out, res, model,
                        counters, cfg)
@@ -774,8 +782,8 @@ _shoot_many = BUILTIN.shoot_many
 
 
 @njit(cache=True, error_model="numpy")
-def builtin_shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_out):
-    _shoot_many(tan_theta, p, rtol, vs, zs, delta_out, eta_out, status_out)
+def builtin_shoot_many(tan_theta, p, rtol, mu_w, vs, zs, delta_out, eta_out, status_out):
+    _shoot_many(tan_theta, p, rtol, mu_w, vs, zs, delta_out, eta_out, status_out)
 
 
 _xi_t = BUILTIN.xi_t

@@ -52,10 +52,10 @@ TRACE_LINE = NativeFunction(
 #: builtin_H_star(tan θ, p) -> (H*, status)
 H_STAR = NativeFunction(ch.builtin_H_star, (types.float64, _arr),
                         types.Tuple((types.float64, types.int64)))
-#: builtin_shoot_many(tan θ, p, rtol, vs, zs, delta_out, eta_out, status_out) -> None
+#: builtin_shoot_many(tan θ, p, rtol, μ_w, vs, zs, delta_out, eta_out, status_out) -> None
 SHOOT_MANY = NativeFunction(mz.builtin_shoot_many,
-                            (types.float64, _arr, types.float64, _arr, _arr, _arr, _arr,
-                             types.int64[::1]),
+                            (types.float64, _arr, types.float64, types.float64, _arr, _arr,
+                             _arr, _arr, types.int64[::1]),
                             types.none)
 _call_trace = TRACE_LINE.call
 _call_H_star = H_STAR.call
@@ -124,10 +124,11 @@ def theta_psi_map(addr_trace, addr_H_star, tan_theta, psi, p, rtol, trace, dpsi,
 
 
 @njit(cache=True, error_model="numpy")
-def matching_pixel(addr_shoot, tan_theta, p, rtol, v, z, vs, zs, ds, es, ss):
+def matching_pixel(addr_shoot, tan_theta, p, rtol, mu_w, v, z, vs, zs, ds, es, ss):
     """dψ/d ln h = β/v - 1/2 of the matching ODE at (z = ln h/a, v = e^ψ), δ, and the code.
 
-    One independent wall-tangency shooting (no previous root).  The code is
+    One independent shooting (no previous root) for the wall of friction ``mu_w`` (inf:
+    the rough wall's tangency).  The code is
     ``FIELD_OK``, ``FIELD_NO_TANGENCY`` (no iso-line from this depth is tangent to the
     wall at x = a) or ``FIELD_SHOOT_FAILED``; dψ/d ln h and δ are NaN unless ``FIELD_OK``.
     """
@@ -135,7 +136,7 @@ def matching_pixel(addr_shoot, tan_theta, p, rtol, v, z, vs, zs, ds, es, ss):
     zs[0] = z
     ds[0] = math.nan
     ss[0] = mz.SHOOT_FAILED
-    _call_shoot_many(addr_shoot, (tan_theta, p, rtol, vs, zs, ds, es, ss))
+    _call_shoot_many(addr_shoot, (tan_theta, p, rtol, mu_w, vs, zs, ds, es, ss))
     if ss[0] == mz.NO_TANGENCY:
         return math.nan, math.nan, FIELD_NO_TANGENCY
     delta = ds[0]
@@ -146,7 +147,7 @@ def matching_pixel(addr_shoot, tan_theta, p, rtol, v, z, vs, zs, ds, es, ss):
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def matching_field(addr_shoot, tan_theta, p, rtol, z, psi, dpsi, delta, code, nt):
+def matching_field(addr_shoot, tan_theta, p, rtol, mu_w, z, psi, dpsi, delta, code, nt):
     """Direction field of ``dψ/d ln h = β(ψ, h)/v - 1/2`` on rows ``z[i]`` × columns ``psi[j]``,
     with the pixel codes of :func:`matching_pixel`."""
     n = z.shape[0]
@@ -163,4 +164,5 @@ def matching_field(addr_shoot, tan_theta, p, rtol, z, psi, dpsi, delta, code, nt
                 break
             for j in range(psi.shape[0]):
                 dpsi[i, j], delta[i, j], code[i, j] = matching_pixel(
-                    addr_shoot, tan_theta, p, rtol, math.exp(psi[j]), z[i], vs, zs, ds, es, ss)
+                    addr_shoot, tan_theta, p, rtol, mu_w, math.exp(psi[j]), z[i], vs, zs, ds,
+                    es, ss)
