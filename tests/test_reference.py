@@ -224,17 +224,23 @@ def test_cost_guard():
 
 
 def test_surface_slope_of_the_traced_line():
-    # Eq. 33 against the secant of the dense output next to the surface; the
-    # secant converges like sqrt(Y) (μ(Y) = μ2 - Δμ sqrt(Y) + ...).
-    for theta_deg in [22.6, 28.0, 32.5]:
+    # Eq. 33 against the secants of the dense output next to the surface.  A secant
+    # converges like sqrt(Y) ∝ u (μ(Y) = μ2 - Δμ sqrt(Y) + ...): 2.7e-4 off at
+    # u = 1e-4 sqrt(y_1), 22.6°.  A cubic in u through six secants at u = (1..6) 1e-3
+    # sqrt(y_1), evaluated at u = 0, removes the O(u) ... O(u³) terms; what is left is the
+    # line's own error over the short chord X_s - X ~ Y: measured 2.0e-6 at 22.6°, 3.9e-9
+    # at 28°, 2.8e-9 at 32.5° (the same within 20 % with u ten times smaller).
+    for theta_deg, bound in [(22.6, 1e-5), (28.0, 2e-8), (32.5, 2e-8)]:
         r = ref(theta_deg)
         line = r.line
-        u = math.sqrt(line.y_1) * 1e-4
-        x, _, _ = line.sol_phase2(u)
-        X = r.H_star * x
-        Y = r.H_star * u * u
-        secant = -Y / (r.X_s - X)
-        assert rel(secant, surface_slope(math.radians(theta_deg), Jop())) < 1e-2
+        target = surface_slope(math.radians(theta_deg), Jop())
+        us = math.sqrt(line.y_1) * 1e-3 * np.arange(1.0, 7.0)
+        secants = []
+        for u in us:
+            x, _, _ = line.sol_phase2(u)
+            secants.append(-r.H_star * u * u / (r.X_s - r.H_star * x))
+        assert rel(secants[0], target) < 1e-2
+        assert rel(np.polyfit(us, secants, 3)[-1], target) < bound
 
 
 @pytest.mark.parametrize("theta_deg", [22.6, 28.0, 32.5])
