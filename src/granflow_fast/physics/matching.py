@@ -347,11 +347,13 @@ def make_matching(K, T=None):
             step = -r / gd
             if d_prev == d_prev and d != d_prev:
                 c2 = abs((gd - gd_prev) / (d - d_prev)) / (gd * gd)
-            # (with δ < 0 allowed, a root below d must be bracketed by a line with r > 0:
-            # r(δ) ends below, at the δ where the lines stop ending on the wall, and the
-            # curvature c2 does not see that edge)
+            # (with δ < 0 allowed, a root below d at δ < 0 must be bracketed by a line with
+            # r > 0: r(δ) ends below, at the δ_c < 0 where the lines stop ending on the
+            # wall, and the curvature c2 does not see that edge; lines with δ >= 0 always
+            # end on the wall)
             if (0.5 * c2 * r * r <= cfg[G_ACCEPT] * rtol
-                    and (model[M_NEG] == 0.0 or step >= 0.0 or r_lo == r_lo)):
+                    and (model[M_NEG] == 0.0 or step >= 0.0 or d + step >= 0.0
+                         or r_lo == r_lo)):
                 if not _settle(d, step, out, res):
                     break
                 if c2 < math.inf and it > 0:
