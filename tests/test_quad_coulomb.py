@@ -201,7 +201,13 @@ def test_eta_c_asymptote(theta):
     assert rel[1] < 2e-3 and rel[1] < 0.2 * rel[0]
 
 
-@pytest.mark.parametrize("key", sorted(ENTRIES))
+def _near_bound(key):
+    # the ODE check of these start lines runs with limited steps (MAX_STEP_NEAR): 2-14 s each
+    return ENTRIES[key]["mu_w_critical"] - key[1] < 0.02
+
+
+@pytest.mark.parametrize("key", [pytest.param(k, marks=pytest.mark.slow) if _near_bound(k)
+                                 else k for k in sorted(ENTRIES)])
 def test_stored_start(key):
     e = ENTRIES[key]
     theta, mu_w = key
@@ -218,8 +224,8 @@ def test_stored_start(key):
     B = (qm._Law(theta, MU_S, MU_2, 0.28).beta_star(v) - e["delta_B"]) / v
     # next to the regime bound the window E < 0 of this line is narrow (Δη ~ 1e-5): scipy
     # samples events at step ends only, so the ODE's steps are limited there
-    near = e["mu_w_critical"] - mu_w < 0.02
-    xi, eta, _ = _ode_end(theta, B, v, mu_w, max_step=MAX_STEP_NEAR if near else math.inf)
+    xi, eta, _ = _ode_end(theta, B, v, mu_w,
+                          max_step=MAX_STEP_NEAR if _near_bound(key) else math.inf)
     assert xi == pytest.approx(xi_s, rel=TOL_LINE)
     assert eta * e["h_bagnold"] == pytest.approx(e["y_B"], rel=1e-9)
     assert e["y_B"] / e["h_bagnold"] < e["eta_c"]  # the flatter line ends higher

@@ -234,6 +234,7 @@ def test_outer_failure_is_a_status_with_no_numbers(monkeypatch):
     assert r.profile_h is None
 
 
+@pytest.mark.slow  # the CustomLaw compiles its own (uncacheable) kernels: ~100 s
 def test_custom_law_without_second_derivative_is_refused():
     from numba import njit
 
