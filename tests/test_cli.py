@@ -57,6 +57,7 @@ def test_deadzone_theta_mu_readable(capsys):
         ["solve", "--wall", "coulomb"],
         ["solve", "--wall", "coulomb", "--mu-w", "-0.3"],
         ["solve", "--wall", "coulomb", "--mu-w", "inf"],
+        ["solve", "--wall", "coulomb", "--mu-w", "0.3", "--plot", "/tmp/never_written.png"],
         ["solve", "--mu-w", "0.3"],
         ["solve", "--flux", "0"],
         ["solve", "--flux", "1e-3", "--theta", "22.6"],

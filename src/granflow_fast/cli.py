@@ -163,6 +163,10 @@ def _cmd_solve(ns):
 
     if ns.flux is not None and ns.theta is not None:
         return _fail("give --theta or --flux, not both")
+    if ns.plot and ns.wall == "coulomb":
+        # velocity_field draws the rough wall's lines (tangent to the wall)
+        return _fail("--plot draws the rough wall's velocity field or the no-slip flow net; "
+                     "it has no Coulomb-wall version yet")
     try:
         law = _law_from_ns(ns)
         kw = dict(half_width=ns.half_width, diameter=ns.diameter, g=ns.g, law=law,
@@ -566,7 +570,8 @@ def build_parser():
     s.add_argument("--profiles", metavar="FILE.csv",
                    help="write the axis, wall and surface velocity profiles as CSV")
     s.add_argument("--plot", metavar="FILE",
-                   help="draw the velocity field (rough) or the flow net (no-slip, Fig. 6) into FILE")
+                   help="draw the velocity field (rough) or the flow net (no-slip, Fig. 6) into "
+                        "FILE (not for --wall coulomb)")
     s.set_defaults(func=_cmd_solve)
 
     f = sub.add_parser("phase", help="psi phase diagram (Eq. 30, Fig. 4), (theta, psi) maps, "
