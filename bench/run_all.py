@@ -26,6 +26,7 @@ SCRIPTS = [
     ("bench_noslip.py", "noslip.md"),
     ("bench_startup.py", "startup.md"),
     ("bench_rough.py", "rough.md"),
+    ("bench_coulomb.py", "coulomb.md"),
     ("bench_phasemap.py", "phasemap.md"),
     ("bench_sweep.py", "sweep.md"),
     ("bench_failures.py", "failures.md"),
