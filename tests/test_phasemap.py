@@ -149,20 +149,26 @@ def test_field_pixels_equal_single_shootings(field):
             assert field["dpsi_dlnh"][i, j] == want
 
 
-def test_field_is_tangent_to_the_rough_wall_solution(field):
-    """Along ψ(ln h/a) of solve_channel, dψ/d ln h equals the field (the matching ODE)."""
-    z, psi = field["solution_z"], field["solution_psi"]
-    zb, zmax = field["z_bagnold"], field["z_max"]
-    idx = [k for k in np.nonzero((z > zb + 0.2) & (z < zmax - 0.2))[0][::6]][:6]
+def _assert_field_along_solution(f, n, **wall):
+    # at up to n points of the solution ψ(ln h/a) inside the matching zone, dψ/d ln h of a
+    # single shooting equals the solution's slope, from a quartic through 7 samples (8 per
+    # march step; central differences would leave 1.5e-4 of truncation): measured within
+    # 8e-7 of the field, the march's own tolerance amplified by the differentiation
+    z, psi = f["solution_z"], f["solution_psi"]
+    idx = np.nonzero((z > f["z_bagnold"] + 0.2) & (z < f["z_max"] - 0.2))[0][::6][:n]
     assert len(idx) >= 3
     for k in idx:
-        # the solution's slope from a quartic through 7 samples (8 per march step; central
-        # differences would leave 1.5e-4 of truncation): measured within 8e-7 of the field,
-        # the march's own tolerance (rtol 1e-7) amplified by the differentiation
         near = slice(k - 3, k + 4)
         slope = np.polyfit(z[near] - z[k], psi[near], 4)[-2]
-        m = pm.matching_field(22.6, z=[z[k]], psi=[psi[k]], solution=False, rtol=1e-10)
+        m = pm.matching_field(22.6, z=[z[k]], psi=[psi[k]], solution=False, rtol=1e-10,
+                              **wall)
         assert m["dpsi_dlnh"][0, 0] == pytest.approx(slope, rel=1e-5)
+
+
+def test_field_is_tangent_to_the_rough_wall_solution(field):
+    """Along ψ(ln h/a) of solve_channel, dψ/d ln h equals the field (the matching ODE)."""
+    _assert_field_along_solution(field, 6)
+    zb = field["z_bagnold"]
     # the matching starts from the fixed point: dψ/d ln h -> 0 as h -> h_B+ at ψ = ψ*,
     # while above h_B (the Bagnold zone) the lines reach the surface: no wall tangency
     near = pm.matching_field(22.6, z=[zb + 1e-4, zb + 1e-3], psi=[field["psi_star"]],
@@ -179,16 +185,8 @@ def test_coulomb_field_is_tangent_to_its_solution(mu_w):
     tan²θ) = 0.486 at 22.6°: lines with δ < 0 from the start) and in regime (a) (0.5)."""
     f = pm.matching_field(22.6, res=(4, 4), wall="coulomb", mu_w=mu_w)
     assert f["wall"] == "coulomb" and f["mu_w"] == mu_w
-    z, psi = f["solution_z"], f["solution_psi"]
-    zb, zmax = f["z_bagnold"], f["z_max"]
-    idx = [k for k in np.nonzero((z > zb + 0.2) & (z < zmax - 0.2))[0][::6]][:4]
-    assert len(idx) >= 3
-    for k in idx:
-        near = slice(k - 3, k + 4)
-        slope = np.polyfit(z[near] - z[k], psi[near], 4)[-2]
-        m = pm.matching_field(22.6, z=[z[k]], psi=[psi[k]], solution=False, rtol=1e-10,
-                              wall="coulomb", mu_w=mu_w)
-        assert m["dpsi_dlnh"][0, 0] == pytest.approx(slope, rel=1e-5)
+    _assert_field_along_solution(f, 4, wall="coulomb", mu_w=mu_w)
+    zmax = f["z_max"]
     # the Coulomb depth differs from the rough wall's (a smoother wall, a deeper zone)
     assert zmax > math.log(gf.solve_channel(22.6, profiles=False).h_max_over_a)
 
