@@ -517,6 +517,36 @@ def _cmd_figures(ns):
     return 0
 
 
+# ------------------------------------------------------------------ compile
+
+
+def _cmd_compile(ns):
+    """Compile and cache every kernel group (or those named), one line per group."""
+    from . import compilation
+
+    unknown = [g for g in ns.groups if g not in compilation.GROUPS]
+    if unknown:
+        return _fail(f"unknown kernel group {unknown[0]!r}; one of {', '.join(compilation.GROUPS)}")
+    times = compilation.compile_groups(ns.groups or None, progress=not ns.no_progress)
+    width = max(len(g) for g in times)
+    for g, t in times.items():
+        print(f"{g:<{width}}  {t:8.1f} s   {compilation.GROUPS[g][0]}")
+    print(f"{'total':<{width}}  {sum(times.values()):8.1f} s   cached in {compilation._cache_dir()}")
+    return 0
+
+
+def _kernel_groups(ns):
+    """The kernel groups (compilation.GROUPS) a command needs, for the compile notice."""
+    if ns.command == "solve":
+        return (ns.wall,)
+    if ns.command == "phase":
+        return ("maps",) if (ns.matching or ns.theta_range or ns.psi_range or ns.res
+                             or ns.out) else ("phase",)
+    if ns.command == "figures":
+        return ("deadzone", "phase", "no-slip", "rough", "coulomb", "maps")
+    return (ns.command,)
+
+
 # ------------------------------------------------------------------ parser
 
 
@@ -621,12 +651,25 @@ def build_parser():
     g.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
     g.add_argument("--quick", action="store_true", help="coarse sweeps (for tests)")
     g.set_defaults(func=_cmd_figures)
+
+    from .compilation import GROUPS  # no numba import before a command runs
+
+    c = sub.add_parser("compile", help="compile and cache every kernel (for images, clusters, CI)")
+    c.add_argument("groups", nargs="*", metavar="GROUP",
+                   help=f"kernel groups (default all): {', '.join(GROUPS)}")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.set_defaults(func=_cmd_compile)
     return p
 
 
 def main(argv=None):
     ns = build_parser().parse_args(argv)
-    return ns.func(ns)
+    if ns.command == "compile":
+        return ns.func(ns)
+    from .compilation import compile_notice
+
+    with compile_notice(_kernel_groups(ns)):
+        return ns.func(ns)
 
 
 if __name__ == "__main__":  # pragma: no cover
