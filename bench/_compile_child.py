@@ -22,27 +22,54 @@ import sys  # noqa: E402
 from numba.core import event  # noqa: E402
 
 
+class LLVMTimer(event.Listener):
+    """Time inside numba's LLVM lock (optimisation and code generation), per compile."""
+
+    def __init__(self, recorder):
+        self.recorder = recorder
+        self.t0 = None
+        self.depth = 0  # the lock is re-entrant: time the outermost hold only
+
+    def on_start(self, ev):
+        if self.depth == 0:
+            self.t0 = time.perf_counter()
+        self.depth += 1
+
+    def on_end(self, ev):
+        self.depth -= 1
+        stack = self.recorder.stack
+        if self.depth == 0 and stack:
+            stack[-1][4] += time.perf_counter() - self.t0
+
+
 class CompileRecorder(event.Listener):
     """Nested timing of the ``numba:compile`` events, per dispatcher."""
 
     def __init__(self):
-        self.stack = []  # [name, t_start, children_time]
+        self.stack = []  # [name, t_start, children_time, id, llvm_time]
         self.funcs = {}
         self.total = 0.0
+        self.llvm_total = 0.0
         self.n_events = 0
 
     def on_start(self, ev):
         disp = ev.data["dispatcher"]
         name = f"{disp.py_func.__module__}.{disp.py_func.__qualname__}"
-        self.stack.append([name, time.perf_counter(), 0.0])
+        self.stack.append([name, time.perf_counter(), 0.0, id(disp), 0.0])
 
     def on_end(self, ev):
-        name, t0, children = self.stack.pop()
+        name, t0, children, ident, llvm = self.stack.pop()
         dt = time.perf_counter() - t0
         depth = len(self.stack)
         f = self.funcs.setdefault(name, {"name": name, "n_compiled": 0, "inclusive": 0.0,
-                                         "self": 0.0, "max_depth_seen": 0})
+                                         "self": 0.0, "llvm_self": 0.0, "max_depth_seen": 0,
+                                         "ids": []})
+        f["llvm_self"] += llvm
+        self.llvm_total += llvm
         f["n_compiled"] += 1
+        if ident not in f["ids"]:
+            f["ids"].append(ident)
+        f["instances"] = len(f["ids"])
         f["self"] += dt - children
         f["max_depth_seen"] = max(f["max_depth_seen"], depth)
         if self.stack:
@@ -61,13 +88,16 @@ def main():
     argv = sys.argv[sys.argv.index("--") + 1:]
     rec = CompileRecorder()
     event.register("numba:compile", rec)
+    event.register("numba:llvm_lock", LLVMTimer(rec))
     from granflow_fast import cli
 
     with contextlib.redirect_stdout(io.StringIO()):
         status = cli.main(argv)
     wall = time.perf_counter() - T0
     out = {"argv": argv, "status": status, "wall": wall, "compile_total": rec.total,
-           "n_compile_events": rec.n_events, "functions": list(rec.funcs.values())}
+           "llvm_total": rec.llvm_total,
+           "n_compile_events": rec.n_events, "functions": [{k: v for k, v in f.items() if k != "ids"}
+                         for f in rec.funcs.values()]}
     if time_warm:
         from granflow_fast import api
 

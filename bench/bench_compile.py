@@ -95,8 +95,9 @@ def summary_rows(results):
         c, w = r["cold"], r["warm"]
         n_spec = sum(f["n_compiled"] for f in c["functions"])
         warm_kernel = (fmt_time(w["warm_kernel_min"]) if w.get("warm_kernel_min") else "–")
+        llvm = f"{c['llvm_total']:.1f} s" if "llvm_total" in c else "–"
         rows.append([f"`granflow {' '.join(r['argv']).replace('{tmp}/', '')}`",
-                     f"{c['wall']:.1f} s", f"{c['compile_total']:.1f} s",
+                     f"{c['wall']:.1f} s", f"{c['compile_total']:.1f} s", llvm,
                      str(n_spec), f"{w['wall']:.2f} s", str(w["n_compile_events"]),
                      warm_kernel, " ".join(r["load_before"])])
     return rows
@@ -106,12 +107,14 @@ def function_rows(rec):
     funcs = sorted(rec["functions"], key=lambda f: -f["self"])
     rows = []
     for f in funcs[:TOP_FUNCTIONS]:
-        rows.append([f"`{f['name']}`", str(f["n_compiled"]), f"{f['self']:.2f} s",
+        rows.append([f"`{f['name']}`", str(f.get("instances", "?")), str(f["n_compiled"]),
+                     f"{f['self']:.2f} s", f"{f['llvm_self']:.2f} s" if "llvm_self" in f else "–",
                      f"{f['inclusive']:.2f} s", str(f["max_depth_seen"])])
     rest = funcs[TOP_FUNCTIONS:]
     if rest:
-        rows.append([f"({len(rest)} others)", str(sum(f["n_compiled"] for f in rest)),
-                     f"{sum(f['self'] for f in rest):.2f} s", "", ""])
+        rows.append([f"({len(rest)} others)", "", str(sum(f["n_compiled"] for f in rest)),
+                     f"{sum(f['self'] for f in rest):.2f} s",
+                     f"{sum(f.get('llvm_self', 0.0) for f in rest):.2f} s", "", ""])
     return rows
 
 
@@ -125,15 +128,19 @@ def write(results, tag):
              "to the printed result.  compile = sum over the outermost `numba:compile` events "
              "(numba's event API).  specialisations = compiled (function, signature) pairs, "
              "closures included.  Load = 1-minute load average before the cold run (2 cores).", "",
-             md_table(["command", "cold wall", "cold compile", "specialisations compiled",
+             md_table(["command", "cold wall", "cold compile", "of which LLVM", "specialisations compiled",
                        "warm wall", "compiles in the warm run", "warm `solve_channel(22.6)` (min)",
                        "load"], summary_rows(results)), ""]
     for r in results:
         lines += [f"### `granflow {' '.join(r['argv']).replace('{tmp}/', '')}`: per function (cold)",
                   "",
-                  "self = inclusive minus the callees compiled inside it; depth 0 = called from "
-                  "Python.", "",
-                  md_table(["function", "specialisations", "self", "inclusive", "depth"],
+                  "closures = distinct function objects of that name (a factory builds one per "
+                  "kernel set); specialisations = compiled signatures, all closures together; "
+                  "self = inclusive minus the callees compiled inside it; of which LLVM = time "
+                  "in numba's `numba:llvm_lock` events (LLVM optimisation of the function's "
+                  "module, with every callee linked into it, and code generation); depth = deepest "
+                  "nesting seen, 0 = called from Python.", "",
+                  md_table(["function", "closures", "specialisations", "self", "of which LLVM", "inclusive", "depth"],
                            function_rows(r["cold"])), ""]
     (RESULTS / f"{stem}.md").write_text("\n".join(lines))
     for r in results:
@@ -159,7 +166,7 @@ def main():
         results.append(r)
     if ns.only and not ns.tag:
         for r in results:
-            print(md_table(["function", "specialisations", "self", "inclusive", "depth"],
+            print(md_table(["function", "closures", "specialisations", "self", "of which LLVM", "inclusive", "depth"],
                            function_rows(r["cold"])))
         return
     write(results, ns.tag)

@@ -538,12 +538,14 @@ def _cmd_compile(ns):
 def _kernel_groups(ns):
     """The kernel groups (compilation.GROUPS) a command needs, for the compile notice."""
     if ns.command == "solve":
-        return (ns.wall,)
+        return ("no-slip",) if ns.wall == "no-slip" else ("rough",)
     if ns.command == "phase":
         return ("maps",) if (ns.matching or ns.theta_range or ns.psi_range or ns.res
                              or ns.out) else ("phase",)
     if ns.command == "figures":
-        return ("deadzone", "phase", "no-slip", "rough", "coulomb", "maps")
+        return ("deadzone", "phase", "no-slip", "rough", "maps")
+    if ns.command == "sweep":
+        return ("no-slip", "rough", "sweep")  # the sweep loop calls both engines
     return (ns.command,)
 
 

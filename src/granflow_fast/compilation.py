@@ -26,8 +26,7 @@ import time
 #: time measured on the 2-core reference machine at load ~2 [s], bench/results/compile.md).
 GROUPS = {
     "no-slip": ("solve --wall no-slip, the flow net", 60.0),
-    "rough": ("solve (rough wall), --flux, the velocity field", 240.0),
-    "coulomb": ("solve --wall coulomb", 30.0),
+    "rough": ("solve (rough and Coulomb walls), --flux, the velocity field", 300.0),
     "deadzone": ("deadzone, characteristic curves (Sect. 3)", 10.0),
     "phase": ("phase, phase diagrams (Fig. 4)", 20.0),
     "maps": ("phase --theta-range / --matching maps", 30.0),
@@ -106,11 +105,10 @@ def _run_group(name, tmp):
     if name == "no-slip":
         api.solve_channel(22.6, wall="no-slip")
         api.flow_net(22.6)
-    elif name == "rough":
+    elif name == "rough":  # the Coulomb wall runs the same kernels
         api.solve_channel(22.6)
-        api.velocity_field(22.6)
-    elif name == "coulomb":
         api.solve_channel(22.6, wall="coulomb", mu_w=0.3)
+        api.velocity_field(22.6)
     elif name == "deadzone":
         api.solve_deadzone()
         api.characteristic_curve(1.09)
