@@ -366,7 +366,9 @@ def make_kernels(mu_I, dmu_I, d2mu_I, Jn_I, dJn_I, Jn_dJn_I, law_all, mu_surface
             return OK, TANGENT_PHASE2, ts1, ys1, Qs1, us2, ys2, Qs2
         return TRACE_FAILED, -1, ts1, ys1, Qs1, us2, ys2, Qs2
 
-    @njit(cache=False, error_model="numpy")
+    # inline: its one compiled caller is builtin_solve_noslip; a separate function would be
+    # finalised on its own and re-optimised whole inside that caller (bench_compile)
+    @njit(cache=False, error_model="numpy", inline="always")
     def solve_noslip(tan_theta, p, rtol, tw):
         """The no-slip Bagnold zone (Sect. 4.2.1) in scaled variables.
 

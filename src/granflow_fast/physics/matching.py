@@ -524,7 +524,9 @@ def make_matching(K, T=None):
         # v' ≈ -2c x/ln(1/x): c = k ln(1/x)/(2x); c h²/ln(1/h) = rtol v* (with ln(1/h) ≈ ln(1/x))
         return cfg[G_FIRST_STEP] * math.sqrt(2.0 * rtol * v0 * x / k)
 
-    @njit(cache=False, error_model="numpy")
+    # inline: its one compiled caller is builtin_solve_rough; a separate function would be
+    # finalised on its own and re-optimised whole inside that caller (bench_compile)
+    @njit(cache=False, error_model="numpy", inline="always")
     def solve_rough(tan_theta, p, rtol, rtol_in, dense, cfg):
         """The rough-wall solution in scaled variables.
 
@@ -654,15 +656,14 @@ def make_matching(K, T=None):
         atol_b = np.array([rtol * cfg[G_ATOL_Z], atol[1], atol[2], atol_y])
         s_sw = math.sqrt(v)
         hb = h * abs(k) / (2.0 * s_sw)
+        # always the dense driver: a second compiled driver for dense=False (part_b.integrate)
+        # would add a copy of the whole shooting code to compile (bench/results/compile.md),
+        # for no measurable gain: the trajectory costs a few hundred rows, a step many traces
+        sb, s_end, nf, ns, ss, ys, Qs = part_b.integrate_dense(
+            s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, max_steps,
+            direction[:0], terminal[:0], 1, ws_b)
         if dense:
-            sb, s_end, nf, ns, ss, ys, Qs = part_b.integrate_dense(
-                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, max_steps,
-                direction[:0], terminal[:0], 1, ws_b)
             prof, m = _append(prof, m, ss, ys, Qs, False, tmp)
-        else:
-            sb, s_end, nf, ns = part_b.integrate(
-                s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, max_steps,
-                direction[:0], terminal[:0], 1, ws_b)
         steps[K_STEPS_B] += ns
         steps[K_REJ_B] += ws_b.info_i[3]
         if sb != 0:
