@@ -775,9 +775,13 @@ def make_solver(fun, events=(), inplace=False):
                              "functions given to make_solver")
         if n < 1 or ev_capacity < 0:
             raise ValueError("need n >= 1 and ev_capacity >= 0")
-        return _allocate_workspace(n, n_events, ev_capacity)
+        # int(): an integer constant at the call site would be typed Literal[int] and
+        # give one compiled _allocate_workspace per value (bench/bench_compile.py)
+        return _allocate_workspace(int(n), int(n_events), int(ev_capacity))
 
-    @njit(cache=CACHE_CLOSURES)
+    # inline: run is its one caller; as a function of its own it would be finalised, and
+    # fun's whole call tree re-optimised with it, once more per solver (bench_compile)
+    @njit(cache=CACHE_CLOSURES, inline="always")
     def start(t0, t_bound, y0, args, rtol, atol, first_step, max_step, y, f,
               ys, f_new, g_left, counts):
         # Set-up: y, f = f(t0, y0), the initial |h| and the initial event
@@ -920,7 +924,7 @@ def make_solver(fun, events=(), inplace=False):
         g_r = ws.g_right
         g_m = ws.g_mid
         info_f = ws.info_f
-        _check_inputs(y0, atol, direction, terminal, n_sub, n_ev, K, y, Q,
+        _check_inputs(y0, atol, direction, terminal, int(n_sub), int(n_ev), K, y, Q,
                       ws.ev_count, ws.t_ev, ws.y_ev)
         n = y0.shape[0]
         t = float(t0)
