@@ -150,11 +150,59 @@ def write(results, tag):
     print("\n".join(lines))
 
 
+def warm_against(peer_src, peer_cache, rounds=3):
+    """Warm kernel times of this tree and of ``peer_src`` (another checkout's ``src``),
+    in alternating child processes, each with its own warm cache (the first round warms
+    this tree's cache in a temporary directory; ``peer_cache`` must be warm already)."""
+    child = Path(__file__).resolve().parent / "_warm_child.py"
+    own_src = Path(__file__).resolve().parent.parent / "src"
+    rows = {"this tree": [], "peer": []}
+    with tempfile.TemporaryDirectory(prefix="gf-warm-") as own_cache:
+        subprocess.run([sys.executable, "-m", "granflow_fast.cli", "compile", "--no-progress",
+                        "no-slip", "rough"], check=True, capture_output=True,
+                       env=dict(os.environ, NUMBA_CACHE_DIR=own_cache, PYTHONPATH=str(own_src)))
+        for _ in range(rounds):
+            for name, src, cache in (("this tree", own_src, own_cache),
+                                     ("peer", peer_src, peer_cache)):
+                env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(src))
+                p = subprocess.run([sys.executable, str(child)], env=env, check=True,
+                                   capture_output=True, text=True)
+                rows[name].append(json.loads(p.stdout))
+    return rows
+
+
+def write_warm(rows, peer_label):
+    info = machine_info()
+    table = []
+    for name, recs in rows.items():
+        label = "this tree" if name == "this tree" else peer_label
+        table.append([label] + [f"{fmt_time(min(r[k][0] for r in recs))} / "
+                                f"{fmt_time(min(r[k][1] for r in recs))}"
+                                for k in ("rough", "no-slip")])
+    lines = ["## Warm kernel speed, this tree against a peer (`bench/bench_compile.py --warm-against`)",
+             "", machine_md(info), "",
+             "Alternating child processes (`bench/_warm_child.py`), each with its own warm numba "
+             "cache; per cell the min over the processes of the min / median over 15 repeats "
+             "(after one warm-up call) of `solve_channel(22.6)` with default options.", "",
+             md_table(["tree", "rough wall (default)", "no-slip"], table), ""]
+    (RESULTS / "compile_warm.md").write_text("\n".join(lines))
+    (RESULTS / "compile_warm.json").write_text(json.dumps({"machine": info, "peer": peer_label,
+                                                          "rows": rows}, indent=1))
+    print("\n".join(lines))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--warm-against", nargs=3, metavar=("SRC", "CACHE", "LABEL"),
+                    help="only compare warm kernel speed with another checkout's src, run "
+                         "with its warm NUMBA_CACHE_DIR CACHE; LABEL names it in the table")
     ap.add_argument("--only", action="append", help="labels to run (no files written)")
     ap.add_argument("--tag", default="", help="suffix of the result files")
     ns = ap.parse_args()
+    if ns.warm_against:
+        src, cache, label = ns.warm_against
+        write_warm(warm_against(Path(src), Path(cache)), label)
+        return
     results = []
     for label, argv in COMMANDS:
         if ns.only and label not in ns.only:
