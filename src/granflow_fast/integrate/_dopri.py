@@ -779,9 +779,7 @@ def make_solver(fun, events=(), inplace=False):
         # give one compiled _allocate_workspace per value (bench/bench_compile.py)
         return _allocate_workspace(int(n), int(n_events), int(ev_capacity))
 
-    # inline: run is its one caller; as a function of its own it would be finalised, and
-    # fun's whole call tree re-optimised with it, once more per solver (bench_compile)
-    @njit(cache=CACHE_CLOSURES, inline="always")
+    @njit(cache=CACHE_CLOSURES)
     def start(t0, t_bound, y0, args, rtol, atol, first_step, max_step, y, f,
               ys, f_new, g_left, counts):
         # Set-up: y, f = f(t0, y0), the initial |h| and the initial event
