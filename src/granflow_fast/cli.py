@@ -538,7 +538,8 @@ def _cmd_compile(ns):
 def _kernel_groups(ns):
     """The kernel groups (compilation.GROUPS) a command needs, for the compile notice."""
     if ns.command == "solve":
-        return ("no-slip",) if ns.wall == "no-slip" else ("rough",)
+        # every wall solves the Bagnold zone with the no-slip engine first
+        return ("no-slip",) if ns.wall == "no-slip" else ("no-slip", "rough")
     if ns.command == "phase":
         return ("maps",) if (ns.matching or ns.theta_range or ns.psi_range or ns.res
                              or ns.out) else ("phase",)

@@ -22,15 +22,15 @@ import sys
 import tempfile
 import time
 
-#: Kernel groups of :func:`compile_groups`: name -> (what it serves, cold compile
-#: time measured on the 2-core reference machine at load ~2 [s], bench/results/compile.md).
+#: Kernel groups of :func:`compile_groups`: name -> (what it serves, cold compile time [s]
+#: on 2 cores at load ~2, with the groups before it compiled; bench/results/compile*.md).
 GROUPS = {
-    "no-slip": ("solve --wall no-slip, the flow net", 60.0),
-    "rough": ("solve (rough and Coulomb walls), --flux, the velocity field", 300.0),
-    "deadzone": ("deadzone, characteristic curves (Sect. 3)", 10.0),
+    "no-slip": ("solve --wall no-slip, the flow net; the Bagnold zone of every wall", 60.0),
+    "rough": ("solve (rough and Coulomb walls), --flux, the velocity field", 200.0),
+    "deadzone": ("deadzone, characteristic curves (Sect. 3)", 15.0),
     "phase": ("phase, phase diagrams (Fig. 4)", 20.0),
     "maps": ("phase --theta-range / --matching maps", 30.0),
-    "sweep": ("sweep (parallel sweeps)", 20.0),
+    "sweep": ("sweep (the parallel loop over both engines)", 15.0),
 }
 
 
