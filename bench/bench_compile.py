@@ -150,14 +150,16 @@ def write(results, tag):
     print("\n".join(lines))
 
 
-def warm_against(peer_src, peer_cache, rounds=3):
+def warm_against(peer_src, peer_cache, own_cache=None, rounds=3):
     """Warm kernel times of this tree and of ``peer_src`` (another checkout's ``src``),
-    in alternating child processes, each with its own warm cache (the first round warms
-    this tree's cache in a temporary directory; ``peer_cache`` must be warm already)."""
+    in alternating child processes, each with its own warm cache (``granflow compile``
+    first warms this tree's, in ``own_cache`` or a temporary directory; ``peer_cache``
+    must be warm already)."""
     child = Path(__file__).resolve().parent / "_warm_child.py"
     own_src = Path(__file__).resolve().parent.parent / "src"
     rows = {"this tree": [], "peer": []}
-    with tempfile.TemporaryDirectory(prefix="gf-warm-") as own_cache:
+    with tempfile.TemporaryDirectory(prefix="gf-warm-") as tmp:
+        own_cache = str(own_cache or tmp)
         subprocess.run([sys.executable, "-m", "granflow_fast.cli", "compile", "--no-progress",
                         "no-slip", "rough"], check=True, capture_output=True,
                        env=dict(os.environ, NUMBA_CACHE_DIR=own_cache, PYTHONPATH=str(own_src)))
@@ -196,12 +198,14 @@ def main():
     ap.add_argument("--warm-against", nargs=3, metavar=("SRC", "CACHE", "LABEL"),
                     help="only compare warm kernel speed with another checkout's src, run "
                          "with its warm NUMBA_CACHE_DIR CACHE; LABEL names it in the table")
+    ap.add_argument("--own-cache", default=None,
+                    help="with --warm-against: this tree's NUMBA_CACHE_DIR (default: a new one)")
     ap.add_argument("--only", action="append", help="labels to run (no files written)")
     ap.add_argument("--tag", default="", help="suffix of the result files")
     ns = ap.parse_args()
     if ns.warm_against:
         src, cache, label = ns.warm_against
-        write_warm(warm_against(Path(src), Path(cache)), label)
+        write_warm(warm_against(Path(src), Path(cache), ns.own_cache), label)
         return
     results = []
     for label, argv in COMMANDS:
