@@ -38,7 +38,7 @@ def test_cold_noslip_prints_one_notice_then_warm_prints_nothing(tmp_path):
     assert "no-slip" in _notices(cold.stderr)[0]
     d = json.loads(cold.stdout)  # stdout is one JSON object and nothing else
     assert cold.stdout.strip().count("\n") == 0
-    assert d["success"] and d["wall"] == "no-slip"
+    assert d["status"] == "ok" and d["wall"] == "no-slip"
     assert any(cache.rglob("*.nbc")), "the kernels were not written to the cache"
 
     warm = _cli(["solve", "--wall", "no-slip", "--json"], cache)
@@ -49,15 +49,17 @@ def test_cold_noslip_prints_one_notice_then_warm_prints_nothing(tmp_path):
 
 @pytest.mark.slow
 def test_compile_command_leaves_nothing_to_compile(tmp_path):
+    # the dead-zone group, the cheapest to compile (one solver); the others work alike
     cache = tmp_path / "numba-cache"
-    c = _cli(["compile", "--no-progress", "no-slip"], cache)
+    c = _cli(["compile", "--no-progress", "deadzone"], cache)
     assert c.returncode == 0, c.stderr
-    assert c.stdout.splitlines()[0].split()[0] == "no-slip"
+    assert c.stdout.splitlines()[0].split()[0] == "deadzone"
     assert c.stdout.splitlines()[-1].startswith("total")
-    after = _cli(["solve", "--wall", "no-slip", "--json"], cache)
+    assert not _notices(c.stderr)  # compile says what it does with its own bar, not the notice
+    after = _cli(["deadzone", "--json"], cache)
     assert after.returncode == 0, after.stderr
     assert after.stderr == "", after.stderr
-    assert json.loads(after.stdout)["success"]
+    assert json.loads(after.stdout)["status"] == "ok"
 
 
 def test_compile_command_rejects_unknown_group(tmp_path):
