@@ -110,7 +110,7 @@ def _run_group(name, tmp):
         api.solve_channel(22.6, wall="coulomb", mu_w=0.3)
         api.velocity_field(22.6)
     elif name == "deadzone":
-        api.solve_deadzone()
+        api.solve_deadzone(1.09)  # the CLI default
         api.characteristic_curve(1.09)
     elif name == "phase":
         api.phase_diagram(22.6)
