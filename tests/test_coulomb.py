@@ -214,3 +214,25 @@ def test_sweep_reports_no_start_with_its_kernel_code():
     assert list(r["kernel_status"]) == [-24, 0]
     assert list(r["status"]) == [sw.STATUS_CODES["failed"], sw.STATUS_CODES["ok"]]
     assert "has no start" in sw.KERNEL_MESSAGES[-24]
+
+
+@pytest.mark.parametrize("theta", [21.0, 24.0, 27.5, 31.0, 32.5])
+@pytest.mark.parametrize("rel", [-0.1, -1e-4, 1e-4, 0.1])
+def test_traced_bagnold_line_obeys_the_corner_criterion(theta, rel):
+    # The engine decides the start regime by the closed form of paper-notes §10: the wall
+    # holds the Bagnold line (δ = 0 from h_B) up to the corner iff μ_w >= sqrt(μ2² - tan²θ).
+    # The traced line with the wall's end condition must agree on both sides of the bound:
+    # it reaches the surface (regime (a)) or ends on the wall below it (regime (b)).
+    from granflow_fast.physics import characteristics as ch
+    from granflow_fast.physics import tangency as tg
+    from granflow_fast.rheology import JopLaw
+
+    law = JopLaw()
+    t = math.tan(math.radians(theta))
+    mu_w = math.sqrt(law.mu_2 ** 2 - t * t) * (1.0 + rel)
+    v0, st = ch.BUILTIN.v_star(t, law.params)
+    assert st == ch.OK
+    out = np.zeros(tg.N_OUT)
+    st = tg.builtin_trace_tangency(t, 0.0, v0, law.params, 1e-9, out, mu_w)
+    reaches = st == ch.OK and out[tg.KIND] == ch.REACHED_SURFACE
+    assert reaches == (rel > 0), (st, out[tg.KIND])

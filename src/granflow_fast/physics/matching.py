@@ -572,6 +572,19 @@ def make_matching(K, T=None):
         prof[m, P_W] = y[1]
         prof[m, P_YW] = y[3]
 
+    @njit(cache=False, error_model="numpy", inline="always")
+    def start_regime_b(tan_theta, p, mu_w):
+        """Whether a wall of friction ``mu_w`` fails to hold the Bagnold line (δ = 0 from
+        h_B) at the surface corner, ``μ_w < sqrt(μ(I -> ∞)² - tan²θ)`` (paper-notes §10):
+        then the matching zone starts on a line with δ_B < 0 (start regime (b)).
+
+        The closed form is ``E(0) < 0`` at the corner; along the rest of the Bagnold line
+        ``E > 0`` (checked against the traced line at 520 (θ, μ_w) pairs down to 1e-6 of
+        the bound, ``test_coulomb_wall.py``).
+        """
+        mu_top = K.mu_surface(p)
+        return mu_w * mu_w < mu_top * mu_top - tan_theta * tan_theta
+
     @njit(cache=False, error_model="numpy")
     def _first_step(z_B, v0, tan_theta, p, rtol, rtol_in, tw, out, res, model, counters, cfg):
         # The solution leaves the fixed point as v* - v ~ c x²/ln(1/x): probe the slope at
@@ -635,11 +648,7 @@ def make_matching(K, T=None):
             # a Coulomb wall: the line from h_B that meets it is the Bagnold line only if the
             # wall holds that line all the way to the corner (paper-notes §10); otherwise
             # shoot for the line from h_B that meets the wall below the surface (δ_B < 0)
-            out[tg.NFEV] = 0.0
-            st = trace(tan_theta, 0.0, v0, p, rtol_in, cfg[G_MU_W], tw, out)
-            counters[C_TRACE] += 1
-            counters[C_NFEV] += int(out[tg.NFEV])
-            if st != ch.OK or out[tg.KIND] != ch.REACHED_SURFACE:
+            if start_regime_b(tan_theta, p, cfg[G_MU_W]):
                 model[M_N] = 0.0
                 model[M_NEG] = 1.0
                 st = shoot(v0, z_B, tan_theta, p, rtol_in, tw, out, res, model, counters, cfg)
@@ -756,10 +765,9 @@ def make_matching(K, T=None):
         """
         tw, out, res, model, counters = workspaces()
         cfg = DEFAULT_CFG.copy()
-        mu_top = K.mu_surface(p)
-        if mu_w < mu_top:
+        if mu_w < K.mu_surface(p):
             cfg[G_MU_W] = mu_w
-            if mu_w * mu_w < mu_top * mu_top - tan_theta * tan_theta:
+            if start_regime_b(tan_theta, p, mu_w):
                 model[M_NEG] = 1.0
         for i in range(vs.shape[0]):
             st = shoot(max(vs[i], 0.0), zs[i], tan_theta, p, rtol, tw, out, res, model,
