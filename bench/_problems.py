@@ -101,3 +101,20 @@ def arenstorf_rhs_inplace(t, y, dydt, mu):
     dydt[1] = y[3]
     dydt[2] = y[0] + 2.0 * y[3] - mu1 * a / d1 - mu * b / d2
     dydt[3] = y[1] - 2.0 * y[2] - mu1 * y[1] / d1 - mu * y[1] / d2
+
+# (c) ----------------------------------------------------------------------
+# Pendulum, y = (angle, angular velocity): the 2-D problem of the per-step cost
+# (issue 15), from rest at 1 rad over 10 time units.
+PEND_Y0 = (1.0, 0.0)
+PEND_T = 10.0
+
+
+@njit(cache=True)
+def pendulum_rhs(t, y):
+    return np.array([y[1], -math.sin(y[0])])
+
+
+@njit(cache=True)
+def pendulum_rhs_inplace(t, y, dydt):
+    dydt[0] = y[1]
+    dydt[1] = -math.sin(y[0])

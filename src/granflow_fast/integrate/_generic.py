@@ -1,0 +1,198 @@
+"""The integrator compiled once, calling any ``fun`` as a first-class function.
+
+:func:`make_solver` compiles the whole integrator around each ``fun`` (about
+10 s with a cold cache).  ``solve_ivp`` instead calls a ``fun`` it has not
+seen through this module: the kernels here are compiled (and cached on disk
+by numba) once per calling convention and per types of ``args``, and take
+``fun`` and the events as the addresses of their compiled code, in an int64
+array.  A new ``fun`` then costs only its own compilation.
+
+The call goes through numba's first-class function type
+(``numba.types.FunctionType``, documented under "First-class function
+types"): the kernels build a ``FunctionType`` value from the two addresses
+that numba's own unboxing of a jitted function stores in it (the C wrapper
+and the function in numba's calling convention, ``jit_addr``), and numba
+lowers the call.  Through ``jit_addr`` the call keeps numba's calling
+convention, so an exception raised in ``fun`` or an event propagates to the
+caller, as for a direct call.  (Passing the dispatcher itself as a
+``FunctionType`` argument from Python does the same but costs ~185 us per
+call to unbox, measured; the addresses cost nothing.)
+
+What depends on numba's internals, and is checked at import
+(:data:`AVAILABLE`; ``tests/test_generic.py`` fails if it is False):
+
+* the members ``c_addr``, ``py_addr``, ``jit_addr`` of the data model of
+  ``FunctionType`` (``numba/experimental/function_type.py``), set by name;
+* ``_get_wrapper_address`` and ``_get_jit_address`` of the same module, the
+  functions numba's unboxing calls to get them.
+
+If a numba upgrade changes them, :data:`AVAILABLE` is False and
+``solve_ivp`` falls back to :func:`make_solver` (slower start, same
+results).  The numba range these were checked with is pinned in
+``pyproject.toml``.
+"""
+
+import numpy as np
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from ._driver import build_kernels
+from ._solver import RHS_SHAPE_ERROR
+
+try:
+    from numba.core.datamodel import default_manager as _dmm
+    from numba.experimental.function_type import (_get_jit_address,
+                                                  _get_wrapper_address)
+except ImportError:   # pragma: no cover - numba changed
+    _get_jit_address = _get_wrapper_address = _dmm = None
+
+#: Type of ``y`` and ``dydt`` as the kernels pass them.
+STATE = types.Array(types.float64, 1, "C")
+
+
+def rhs_signature(arg_types, inplace):
+    """The numba signature a ``fun`` is compiled for and called with."""
+    if inplace:
+        return types.none(types.float64, STATE, STATE, *arg_types)
+    return STATE(types.float64, STATE, *arg_types)
+
+
+def event_signature(arg_types):
+    """The numba signature of an event function."""
+    return types.float64(types.float64, STATE, *arg_types)
+
+
+def _model_ok():
+    if _dmm is None:
+        return False
+    try:
+        model = _dmm.lookup(types.FunctionType(event_signature(())))
+        return {"c_addr", "py_addr", "jit_addr"} <= set(model._fields)
+    except Exception:   # pragma: no cover - numba changed
+        return False
+
+
+#: Whether this path works with the installed numba (checked at import).
+AVAILABLE = _model_ok()
+
+
+def _function_value(context, builder, ftype, c_addr, jit_addr):
+    vp = context.get_value_type(types.voidptr)
+    fn = cgutils.create_struct_proxy(ftype)(context, builder)
+    fn.c_addr = builder.inttoptr(c_addr, vp)
+    fn.py_addr = vp(None)
+    fn.jit_addr = builder.inttoptr(jit_addr, vp)
+    return fn._getvalue()
+
+
+def _function_intrinsic(make_signature):
+    # An intrinsic (c_addr, jit_addr, args) -> FunctionType value whose
+    # signature make_signature builds from the types of the tuple args.
+
+    @intrinsic
+    def function(typingctx, c_addr, jit_addr, args):
+        ftype = types.FunctionType(make_signature(tuple(args.types)))
+
+        def codegen(context, builder, signature, llargs):
+            return _function_value(context, builder, ftype, llargs[0],
+                                   llargs[1])
+
+        return ftype(c_addr, jit_addr, args), codegen
+
+    return function
+
+
+_inplace_fun = _function_intrinsic(lambda a: rhs_signature(a, True))
+_returning_fun = _function_intrinsic(lambda a: rhs_signature(a, False))
+_event_fun = _function_intrinsic(event_signature)
+
+# args of the kernels here: (addrs, user_args), addrs an int64 array of shape
+# (1 + n_events, 2): row 0 fun's (c_addr, jit_addr), row 1 + e event e's.
+
+
+@njit(inline="always")
+def _rhs_inplace(t, y, out, args):
+    addrs, user_args = args
+    fun = _inplace_fun(addrs[0, 0], addrs[0, 1], user_args)
+    fun(t, y, out, *user_args)
+
+
+@njit(inline="always")
+def _rhs_returning(t, y, out, args):
+    addrs, user_args = args
+    fun = _returning_fun(addrs[0, 0], addrs[0, 1], user_args)
+    value = fun(t, y, *user_args)
+    if value.shape[0] != out.shape[0]:
+        raise ValueError(RHS_SHAPE_ERROR)
+    for i in range(out.shape[0]):
+        out[i] = value[i]
+
+
+@njit(inline="always")
+def _count_events(args):
+    return args[0].shape[0] - 1
+
+
+@njit(inline="always")
+def _eval_one(e, t, y, args):
+    addrs, user_args = args
+    ev = _event_fun(addrs[1 + e, 0], addrs[1 + e, 1], user_args)
+    return ev(t, y, *user_args)
+
+
+@njit(inline="always")
+def _eval_all(t, y, args, out, k):
+    for e in range(_count_events(args)):
+        out[e] = _eval_one(e, t, y, args)
+
+_INPLACE = build_kernels(_rhs_inplace, _eval_all, _eval_one, _count_events)
+_RETURNING = build_kernels(_rhs_returning, _eval_all, _eval_one,
+                           _count_events)
+_flat_inplace = _INPLACE.integrate_flat
+_flat_returning = _RETURNING.integrate_flat
+
+
+@njit(cache=True)
+def flat_inplace(t0, t_bound, y0, args, first_step, max_step, max_steps,
+                 n_sub, dense, fbuf, ibuf, ev_capacity):
+    """``integrate_flat`` (see :func:`make_solver`) for an in-place ``fun``
+    given by address: ``args = (addrs, user_args)``."""
+    return _flat_inplace(t0, t_bound, y0, args, first_step, max_step,
+                         max_steps, n_sub, dense, fbuf, ibuf, ev_capacity)
+
+
+@njit(cache=True)
+def flat_returning(t0, t_bound, y0, args, first_step, max_step, max_steps,
+                   n_sub, dense, fbuf, ibuf, ev_capacity):
+    """As :func:`flat_inplace`, for a ``fun`` with scipy's signature."""
+    return _flat_returning(t0, t_bound, y0, args, first_step, max_step,
+                           max_steps, n_sub, dense, fbuf, ibuf, ev_capacity)
+
+
+def addresses(fun, events, arg_types, inplace):
+    """The ``addrs`` array for ``fun`` and ``events`` at these argument types.
+
+    Compiles ``fun`` and each event for the signature the kernels call them
+    with (or loads them from numba's cache).  Returns None if this path
+    cannot be used: numba's internals are not the expected ones, or a
+    function does not compile to that signature (e.g. ``fun`` returns a
+    tuple, an event returns an array); the caller then uses
+    :func:`make_solver`, which accepts those.  The compiled code lives as
+    long as the dispatchers: the caller keeps them.
+    """
+    if not AVAILABLE:
+        return None
+    sigs = [rhs_signature(arg_types, inplace)]
+    sigs += [event_signature(arg_types)] * len(events)
+    addrs = np.zeros((1 + len(events), 2), dtype=np.int64)
+    try:
+        for row, (disp, sig) in enumerate(zip((fun,) + tuple(events), sigs)):
+            c_addr = _get_wrapper_address(disp, sig)
+            jit_addr = _get_jit_address(disp, sig)
+            if not (c_addr > 0 and jit_addr > 0):
+                return None
+            addrs[row] = c_addr, jit_addr
+    except Exception:   # a typing error, or numba's internals changed
+        return None
+    return addrs
