@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp as scipy_solve_ivp
 
 import _problems as P
 from granflow_fast.integrate import solve_ivp
-from granflow_fast.integrate import _dopri, ivp
+from granflow_fast.integrate import _status, _workspace, ivp
 
 EPS = np.finfo(float).eps
 OSC_EVENTS = (P.osc_position, P.osc_velocity, P.osc_clock)
@@ -201,12 +201,12 @@ def test_backward_events(attrs):
 def test_record_capacity_overflow_in_the_kernel():
     # 7 zeros of cos t in [0, 21]; room for 2 records.
     solver = ivp._solver_for(P.oscillator, (P.osc_position,))
-    ws = _dopri._allocate_workspace(2, 1, 2)
+    ws = _workspace.allocate(2, 1, 2)
     y0 = np.array([1.0, 0.0])
     status, t, nfev, n_steps, ts, ys, Qs = solver.integrate_dense(
         0.0, 21.0, y0, (1.0,), 1e-8, np.full(2, 1e-8), 0.0, np.inf, 10 ** 5,
         np.zeros(1), np.zeros(1, np.int64), 8, ws)
-    assert status == _dopri.EVENT_OVERFLOW == -4
+    assert status == _status.EVENT_OVERFLOW == -4
     assert t == 21.0                        # integration went on to the end
     assert ws.ev_count[0] == 7              # all occurrences counted
     np.testing.assert_allclose(ws.t_ev[0], np.pi * np.array([0.5, 1.5]),
@@ -237,62 +237,129 @@ def test_record_capacity_overflow_with_several_events(monkeypatch):
     np.testing.assert_allclose(res.y_events[1][:, 1], 0.0, atol=1e-7)
 
 
-# Event screening (solve_ivp's default): a step is sampled at its n_sub + 1
-# points only where the values at its start, midpoint and end do not rule out
-# a crossing.
+# Every step is sampled at n_sub + 1 points (there is no screen that could skip
+# one): the two cases of issue 15 that a midpoint screen lost, and the
+# documented limits, each tested.
+
+@njit(cache=True)
+def cubic(t, y):
+    """y' = 3t^2 - 3t + 1/2 from 0: y = t (t - 1/2) (t - 1), exactly
+    integrated (a cubic), so one step [0, 1] carries it."""
+    return np.array([3.0 * t * t - 3.0 * t + 0.5])
+
+
+@njit(cache=True)
+def cubic_event(t, y):
+    """y + 0.01: roots of t^3 - 3t^2/2 + t/2 + 0.01 in (0, 1)."""
+    return y[0] + 0.01
+
+
+@njit(cache=True)
+def cos_event(t, y):
+    """cos(4 pi y) - 1/2: with y = t, roots at t = k/2 +- 1/12."""
+    return math.cos(4.0 * math.pi * y[0]) - 0.5
+
+
+def test_two_roots_of_a_cubic_in_one_step_are_found():
+    # Issue 15, case 1: the default finds both (a midpoint screen did not).
+    res = solve_ivp(cubic, (0.0, 1.0), [0.0], first_step=1.0, max_step=1.0,
+                    events=cubic_event)
+    assert res.n_steps == 1
+    roots = np.sort(np.roots([1.0, -1.5, 0.5, 0.01]).real)[1:]   # numpy
+    np.testing.assert_allclose(res.t_events[0], roots, rtol=0, atol=1e-12)
+
+
+def test_twenty_roots_in_five_unit_steps_are_found():
+    # Issue 15, case 2: four roots per unit step, all found.
+    res = solve_ivp(P.constant, (0.0, 5.0), [0.0], first_step=1.0,
+                    max_step=1.0, events=cos_event)
+    assert res.n_steps == 5
+    k = np.arange(10)
+    expected = np.sort(np.concatenate([k / 2 + 1 / 12, k / 2 + 5 / 12]))
+    np.testing.assert_allclose(res.t_events[0], expected, rtol=0, atol=1e-12)
+
+
+@njit(cache=True)
+def constant_p(t, y, c):
+    """y' = 1 (args: the event's coefficients)."""
+    return np.ones(1)
+
+
+@njit(cache=True)
+def poly_event(t, y, c):
+    """sum_k c[k] y^k (Horner)."""
+    acc = 0.0
+    for k in range(c.shape[0] - 1, -1, -1):
+        acc = acc * y[0] + c[k]
+    return acc
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_reports_one_root_per_sign_change_of_the_samples(seed):
+    # The default finds every root that sampling each step at n_sub + 1
+    # points finds, and no other: for y = t (integrated exactly) and a
+    # random polynomial event, the samples g(t0 + j h / n_sub) are known
+    # independently, and each sub-interval with a sign change must hold
+    # exactly one reported root, the others none.
+    rng = np.random.default_rng(seed)
+    c = rng.normal(size=6) * np.array([0.05, 1.0, -3.0, 3.0, -1.0, 0.1])
+    h, n_steps, n_sub = 1.0, 4, 8
+    res = solve_ivp(constant_p, (0.0, h * n_steps), [0.0], args=(c,),
+                    first_step=h, max_step=h, events=poly_event)
+    assert res.n_steps == n_steps
+    grid = np.arange(n_steps * n_sub + 1) * (h / n_sub)
+    g = np.polynomial.polynomial.polyval(grid, c)
+    change = (g[:-1] < 0) != (g[1:] < 0)
+    found = res.t_events[0]
+    in_sub = np.searchsorted(grid, found, side="left") - 1
+    assert np.array_equal(np.flatnonzero(change), in_sub), (change, found)
+    # ... and each is a root of g.
+    np.testing.assert_allclose(np.polynomial.polynomial.polyval(found, c),
+                               0.0, atol=1e-10)
+
+
+@njit(cache=True)
+def three_roots(t, y):
+    """Roots at 4.6, 4.7 and 4.8, all in the sub-interval [3.75, 5.0] of a
+    step [0, 10] with n_sub = 8."""
+    return (t - 4.6) * (t - 4.7) * (t - 4.8)
+
+
+@njit(cache=True)
+def touches_zero(t, y):
+    """-(t - 3)^2: touches 0 at t = 3 without changing sign."""
+    return -(t - 3.0) ** 2
+
+
+def test_what_can_be_missed():
+    # The three limits the docstrings state, on one step [0, 10] with
+    # n_sub = 8 (sub-intervals of 1.25):
+    # an even number of roots in a sub-interval: none reported;
+    res = one_step_of_ten((two_roots_early,))
+    assert res.t_events[0].size == 0
+    # an odd number: one reported (4.6, 4.7, 4.8 all in [3.75, 5.0]);
+    res = one_step_of_ten((three_roots,))
+    assert res.t_events[0].size == 1
+    assert abs(three_roots.py_func(res.t_events[0][0], None)) < 1e-12
+    # a tangential root: missed, unless a sample falls on it (3.75 is a
+    # sample, 3.0 is not).
+    res = one_step_of_ten((touches_zero,))
+    assert res.t_events[0].size == 0
+
 
 @njit(cache=True)
 def two_roots_early(t, y):
-    """Roots at 2.4 and 2.6: g(0), g(5), g(10) all positive, no sign change
-    among the screen's three samples."""
-    return (t - 2.4) * (t - 2.6)
+    """Roots at 1.4 and 1.6, both in the sub-interval [1.25, 2.5] of a step
+    [0, 10] with n_sub = 8."""
+    return (t - 1.4) * (t - 1.6)
 
 
-def test_screen_refines_a_step_whose_samples_show_no_sign_change():
-    res = solve_ivp(P.constant, (0.0, 10.0), [0.0], first_step=10.0,
-                    events=two_roots_early)
-    assert res.n_steps == 1
-    np.testing.assert_allclose(res.t_events[0], [2.4, 2.6], rtol=0,
-                               atol=4 * EPS * 10)
+@njit(cache=True)
+def touches_at_sample(t, y):
+    """-(t - 3.75)^2: touches 0 at the sample point 3.75 = 3 * 10/8."""
+    return -(t - 3.75) ** 2
 
 
-@pytest.mark.parametrize("rtol", [1e-3, 1e-6, 1e-10])
-def test_screen_finds_what_full_sampling_finds(rtol):
-    # Same roots, bit for bit, on a problem with many events per solve: the
-    # screen only skips sampling, it never changes a located root.
-    kw = dict(args=(1.0,), rtol=rtol, atol=rtol, events=OSC_EVENTS)
-    on = solve_ivp(P.oscillator, (0.0, 30.0), [1.0, 0.0], **kw)
-    off = solve_ivp(P.oscillator, (0.0, 30.0), [1.0, 0.0],
-                    screen_events=False, **kw)
-    for a, b in zip(on.t_events, off.t_events):
-        np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(on.t, off.t)
-    assert on.t_events[0].size == 10
-
-
-def test_screen_never_clears_a_quadratic_that_reaches_zero():
-    # The bound behind SCREEN_MARGIN: a g quadratic along the step stays
-    # within spread/16 of its smallest sample at 0, 1/2, 1.  Random
-    # quadratics: whenever the screen clears a step, g has one strict sign
-    # on a fine grid of the whole step.
-    rng = np.random.default_rng(7)
-    theta = np.linspace(0.0, 1.0, 4001)
-    cleared = 0
-    for _ in range(20000):
-        c0, c1, c2 = rng.normal(size=3) * np.array([1.0, 3.0, 3.0])
-        g = c0 + c1 * theta + c2 * theta ** 2
-        if _dopri._screen_clear(g[0], g[2000], g[-1]):
-            cleared += 1
-            assert g.min() > 0 or g.max() < 0
-            # ... and by a margin: 15/16 of the smallest sample remains.
-            nearest = min(abs(g[0]), abs(g[2000]), abs(g[-1]))
-            assert np.abs(g).min() >= nearest - (nearest / 16) * (1 + 1e-12)
-    assert cleared > 500
-
-
-def test_screen_does_not_clear_nan_or_zero():
-    assert not _dopri._screen_clear(math.nan, 1.0, 1.0)
-    assert not _dopri._screen_clear(1.0, 1.0, math.nan)
-    assert not _dopri._screen_clear(0.0, 1.0, 1.0)
-    assert not _dopri._screen_clear(1.0, -1.0, 1.0)
-    assert _dopri._screen_clear(-5.0, -5.1, -5.2)
+def test_tangential_root_on_a_sample_is_reported_once():
+    res = one_step_of_ten((touches_at_sample,))
+    np.testing.assert_array_equal(res.t_events[0], [3.75])

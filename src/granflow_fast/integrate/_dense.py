@@ -41,7 +41,7 @@ def dense_coefficients(K, Q):
             Q[i, k] = acc
 
 
-@njit(cache=True)
+@njit(inline="always")
 def dense_eval_at(x, h, y_old, Q, out):
     """The interpolant at ``sigma = x`` of a step of length ``h`` from
     ``y_old`` with coefficients ``Q``, into ``out`` (shape (n,))."""

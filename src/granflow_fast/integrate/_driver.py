@@ -8,10 +8,9 @@ first-class function) both build theirs here.  The parts live in their own
 files: the step in ``_step.py``, its control in ``_control.py``, the dense
 output in ``_dense.py``, the events in ``_events.py``, the workspace in
 ``_workspace.py``.  They are inlined into :func:`run` at the numba-IR level
-(``inline="always"``), so that the compiled loop is one function: a call
-that passes the ~15 arrays of a step would change their reference counts
-with atomic instructions at every step (measured: about the cost of the six
-RHS evaluations).
+(``inline="always"``), so that the compiled loop is one function, and they
+take borrowed views of the workspace (``_borrow.py``), which have no
+reference counts to change at every call.
 
 Compile-time notes (numba 0.68, measured): each jitted function
 re-optimises, when it is finalised, all the code it links in, so a deep
@@ -27,9 +26,11 @@ import numpy as np
 from numba import njit
 
 from . import _workspace as W
+from ._borrow import borrow
 from ._control import advance, initial_step_first, initial_step_second
 from ._dense import dense_coefficients, dense_eval, truncate_segment
 from ._events import make_event_kernels
+from ._tolerance import borrow_tol
 from ._status import (EVENT_OVERFLOW, MAX_STEPS_REACHED, NON_FINITE,
                       SUCCESS, TERMINATED)
 
@@ -191,8 +192,9 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         y = ws.y
         f = ws.K[0]
         _copy(y0, y)
-        for e in range(ws.ev_count.shape[0]):
-            ws.ev_count[e] = 0
+        counts = ws.ev_count   # bound first: see _workspace.finish
+        for k in range(counts.shape[0]):
+            counts[k] = 0
         if t0 == t_bound:
             return SUCCESS, 0.0, 0
         rhs(t0, y, f, args)
@@ -229,6 +231,13 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         # n_steps, traj).
         W.check_inputs(y0, rtol, atol, direction, terminal, n_sub,
                        count_events(args), ws)
+        # Views without reference counts (see _borrow.py): the helpers below
+        # take them as arguments at no cost.
+        ws = W.borrowed(ws)
+        rtol = borrow_tol(rtol)
+        atol = borrow(atol)
+        direction = borrow(direction)
+        terminal = borrow(terminal)
         K = ws.K
         k0, k1, k2, k3, k4, k5, k6 = K[0], K[1], K[2], K[3], K[4], K[5], K[6]
         y = ws.y
@@ -236,9 +245,10 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         ys = ws.scratch
         yd = ws.y_dense
         Q = ws.Q
+        info_f = ws.info_f
         t = float(t0)
-        ws.info_f[W.INFO_H_LAST] = 0.0
-        ws.info_f[W.INFO_T_OLD] = t
+        info_f[W.INFO_H_LAST] = 0.0
+        info_f[W.INFO_T_OLD] = t
         code, h_abs, nfev = start(t, t_bound, y0, args, rtol, atol,
                                   first_step, max_step, ws)
         if code != 0 or t == t_bound:
@@ -263,8 +273,8 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
                 status = code
                 break
             n_steps += 1
-            ws.info_f[W.INFO_H_LAST] = h
-            ws.info_f[W.INFO_T_OLD] = t
+            info_f[W.INFO_H_LAST] = h
+            info_f[W.INFO_T_OLD] = t
             stopped, t_stop, event, ovf, have_q = sample_step(
                 t, t_new, h, y, y_new, K, Q, args, direction, terminal,
                 n_sub, ws)

@@ -132,8 +132,10 @@ def make_event_kernels(eval_all, eval_one, count_events):
         cand_t = ws.cand_t
         cand_e = ws.cand_e
         counts = ws.ev_count
+        t_ev = ws.t_ev
+        y_ev = ws.y_ev
         yd = ws.y_dense
-        capacity = ws.t_ev.shape[1]
+        capacity = t_ev.shape[1]
         n = y_old.shape[0]
         sgn = 1.0 if h > 0 else -1.0
         n_found = 0
@@ -165,9 +167,9 @@ def make_event_kernels(eval_all, eval_one, count_events):
                 dense_eval(root, t_old, h, y_old, Q, yd)
             count = counts[e]
             if count < capacity:
-                ws.t_ev[e, count] = root
+                t_ev[e, count] = root
                 for i in range(n):
-                    ws.y_ev[e, count, i] = yd[i]
+                    y_ev[e, count, i] = yd[i]
             else:
                 overflow = True
             count += 1
@@ -209,8 +211,8 @@ def make_event_kernels(eval_all, eval_one, count_events):
                 dense_eval(t_r, t, h, y, Q, yd)
                 eval_all(t_r, yd, args, g_r, 0)
             crossing = False
-            for e in range(n_ev):
-                if is_crossing(g_l[e], g_r[e], direction[e]):
+            for k in range(n_ev):
+                if is_crossing(g_l[k], g_r[k], direction[k]):
                     crossing = True
             if crossing:
                 if not have_q:
@@ -222,8 +224,8 @@ def make_event_kernels(eval_all, eval_one, count_events):
                 overflow = overflow or ovf
                 if stopped:
                     break
-            for e in range(n_ev):
-                g_l[e] = g_r[e]
+            for k in range(n_ev):
+                g_l[k] = g_r[k]
             t_l = t_r
         return stopped, t_stop, event, overflow, have_q
 

@@ -98,10 +98,10 @@ def trial_step(rhs, t, h, y, args, rtol, atol, k0, k1, k2, k3, k4, k5, k6,
     acc = 0.0
     finite = True
     for i in range(n):
-        e = (k0[i] * E0 + k1[i] * E1 + k2[i] * E2 + k3[i] * E3 + k4[i] * E4
+        err_i = (k0[i] * E0 + k1[i] * E1 + k2[i] * E2 + k3[i] * E3 + k4[i] * E4
              + k5[i] * E5 + k6[i] * E6) * h
         scale = atol[i] + max(abs(y[i]), abs(y_new[i])) * tol_at(rtol, i)
-        acc += (e / scale) ** 2
+        acc += (err_i / scale) ** 2
         finite = finite and math.isfinite(y_new[i]) and math.isfinite(k6[i])
     if not finite:
         return math.nan

@@ -8,10 +8,18 @@ either, at no cost at run time: the branch is chosen from the type.
 from numba import types
 from numba.extending import overload
 
+from ._borrow import borrow
+
 
 def tol_at(tol, i):
     """``tol[i]``, or ``tol`` itself for a scalar (usable in njit code)."""
     raise NotImplementedError("tol_at is for compiled code")
+
+
+def borrow_tol(tol):
+    """``tol`` itself for a scalar, a borrowed view of an array (njit
+    code; see ``_workspace.borrow``)."""
+    raise NotImplementedError("borrow_tol is for compiled code")
 
 
 def tol_fits(tol, n):
@@ -31,3 +39,10 @@ def _tol_fits(tol, n):
     if isinstance(tol, (types.Float, types.Integer)):
         return lambda tol, n: True
     return lambda tol, n: tol.ndim == 1 and tol.shape[0] == n
+
+
+@overload(borrow_tol, inline="always")
+def _borrow_tol(tol):
+    if isinstance(tol, (types.Float, types.Integer)):
+        return lambda tol: tol
+    return lambda tol: borrow(tol)

@@ -6,12 +6,16 @@ buffers by :func:`flat_views` (one float64 and one int64 array, which cost far
 less to pass from Python: numba unboxes each argument array on every call,
 ~0.1 us each, ~2.5 us for the namedtuple, measured).  The kernels only read
 and write it; nothing is allocated per step.
+
+The driver works on :func:`borrowed` views of it (see ``_borrow.py``).
 """
 
 from collections import namedtuple
 
 import numpy as np
 from numba import njit
+
+from ._borrow import borrow
 
 from ._tolerance import tol_fits
 from .tableau import N_STAGES
@@ -50,6 +54,16 @@ Workspace = namedtuple("Workspace", [
     "info_f",    # (4,) float64 scalar outputs, see INFO_*
     "info_i",    # (5,) int64 scalar outputs, see INFO_*
 ])
+
+
+@njit(inline="always")
+def borrowed(ws):
+    """The :data:`Workspace` ``ws`` as borrowed views (see :func:`borrow`)."""
+    return Workspace(borrow(ws.K), borrow(ws.y), borrow(ws.y_new),
+                     borrow(ws.scratch), borrow(ws.y_dense), borrow(ws.Q),
+                     borrow(ws.g_left), borrow(ws.g_right), borrow(ws.cand_t),
+                     borrow(ws.cand_e), borrow(ws.ev_count), borrow(ws.t_ev),
+                     borrow(ws.y_ev), borrow(ws.info_f), borrow(ws.info_i))
 
 
 @njit(cache=True)
@@ -162,10 +176,15 @@ def check_inputs(y0, rtol, atol, direction, terminal, n_sub, n_events, ws):
 @njit(cache=True)
 def finish(ws, status, t, nfev, n_steps, n_rejected, h_abs, event):
     """Write the scalar outputs into ``ws.info_f`` and ``ws.info_i``."""
-    ws.info_f[INFO_T] = t
-    ws.info_f[INFO_H_NEXT] = h_abs
-    ws.info_i[INFO_STATUS] = status
-    ws.info_i[INFO_NFEV] = nfev
-    ws.info_i[INFO_NSTEPS] = n_steps
-    ws.info_i[INFO_NREJECT] = n_rejected
-    ws.info_i[INFO_EVENT] = event
+    # (Arrays of the namedtuple are bound to a name before they are written:
+    # numba 0.68 can drop a store written as ws.field[i] = value, measured;
+    # numba issue 7135 is the same in parallel code.)
+    info_f = ws.info_f
+    info_i = ws.info_i
+    info_f[INFO_T] = t
+    info_f[INFO_H_NEXT] = h_abs
+    info_i[INFO_STATUS] = status
+    info_i[INFO_NFEV] = nfev
+    info_i[INFO_NSTEPS] = n_steps
+    info_i[INFO_NREJECT] = n_rejected
+    info_i[INFO_EVENT] = event
