@@ -143,6 +143,19 @@ def solver_key(fun, events, inplace, own_file):
     return name, stamp
 
 
+def own_key(name, own_file):
+    """The cache name and stamp of kernels that depend only on the
+    integrator's own files (``_generic``'s): like :func:`solver_key`, with
+    ``name`` for the user functions.  numba's own cache would watch only
+    ``own_file``, not the driver it links in."""
+    try:
+        stamps = [_file_stamp(path) for path in (own_file,) + _OWN_MODULES]
+    except OSError:
+        return None
+    stamp = hashlib.sha256("\0".join([name] + stamps).encode()).hexdigest()
+    return hashlib.sha256(name.encode()).hexdigest()[:20], stamp
+
+
 def enable(dispatchers, key):
     """Give each dispatcher a :class:`ClosureCache` for ``key``, the
     ``(name, stamp)`` of :func:`solver_key`.

@@ -37,6 +37,7 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from . import _closure_cache
 from ._driver import build_kernels
 from ._solver import RHS_SHAPE_ERROR
 
@@ -153,7 +154,7 @@ _flat_inplace = _INPLACE.integrate_flat
 _flat_returning = _RETURNING.integrate_flat
 
 
-@njit(cache=True)
+@njit
 def flat_inplace(t0, t_bound, y0, args, first_step, max_step, max_steps,
                  n_sub, dense, fbuf, ibuf, ev_capacity):
     """``integrate_flat`` (see :func:`make_solver`) for an in-place ``fun``
@@ -162,12 +163,19 @@ def flat_inplace(t0, t_bound, y0, args, first_step, max_step, max_steps,
                          max_steps, n_sub, dense, fbuf, ibuf, ev_capacity)
 
 
-@njit(cache=True)
+@njit
 def flat_returning(t0, t_bound, y0, args, first_step, max_step, max_steps,
                    n_sub, dense, fbuf, ibuf, ev_capacity):
     """As :func:`flat_inplace`, for a ``fun`` with scipy's signature."""
     return _flat_returning(t0, t_bound, y0, args, first_step, max_step,
                            max_steps, n_sub, dense, fbuf, ibuf, ev_capacity)
+
+
+# numba's cache for these two would be invalidated by edits of this file only;
+# the key of _closure_cache has the stamps of every file of the integrator.
+_KEY = _closure_cache.own_key("generic", __file__)
+if _KEY is not None:
+    _closure_cache.enable((flat_inplace, flat_returning), _KEY)
 
 
 def addresses(fun, events, arg_types, inplace):
