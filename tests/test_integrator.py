@@ -10,7 +10,7 @@ from scipy.linalg import expm
 
 import _problems as P
 from granflow_fast.integrate import make_solver, solve_ivp
-from granflow_fast.integrate import _dopri, ivp
+from granflow_fast.integrate import _dense, _workspace, ivp
 
 EPS = np.finfo(float).eps
 M_LINEAR = np.array([[-0.5, 2.0], [-3.0, -0.5]])   # decaying spiral
@@ -78,7 +78,7 @@ def _fixed_step_error(h, t_end=2.0):
     # Constant steps from the adaptive kernel: a tolerance that accepts every
     # step (atol huge) and max_step = first_step = h.
     solver = ivp._solver_for(P.oscillator, ())
-    ws = _dopri._allocate_workspace(2, 0, 0)
+    ws = _workspace.allocate(2, 0, 0)
     y0 = np.array([1.0, 0.0])
     out = solver.integrate_dense(0.0, t_end, y0, (1.0,), 1.0,
                                  np.full(2, 1e30), h, h, 10 ** 6, np.zeros(0),
@@ -160,7 +160,7 @@ def _scipy_steps(cls, fun, t0, y0, t_bound, args, n_max, **options):
 def _our_steps(fun, t0, y0, t_bound, args, n_steps, rtol, atol, max_step):
     solver = ivp._solver_for(fun, ())
     y0 = np.asarray(y0, dtype=float)
-    ws = _dopri._allocate_workspace(y0.size, 0, 0)
+    ws = _workspace.allocate(y0.size, 0, 0)
     status, t, nfev, n, ts, ys, Qs = solver.integrate_dense(
         t0, t_bound, y0, args, rtol, np.full(y0.size, atol), 0.0, max_step,
         n_steps, np.zeros(0), np.zeros(0, np.int64), 1, ws)
@@ -277,7 +277,7 @@ def test_dense_eval_kernel_matches_solution():
     out = np.empty(2)
     i = len(res.t) // 2
     t = 0.3 * res.t[i] + 0.7 * res.t[i + 1]
-    _dopri.dense_eval(t, res.t[i], res.t[i + 1] - res.t[i], sol.ys[i],
+    _dense.dense_eval(t, res.t[i], res.t[i + 1] - res.t[i], sol.ys[i],
                       sol.Qs[i], out)
     np.testing.assert_allclose(out, sol(t), rtol=1e-15)
 

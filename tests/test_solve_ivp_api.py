@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp as scipy_solve_ivp
 
 import _problems as P
 from granflow_fast.integrate import MESSAGES, OdeResult, solve_ivp
-from granflow_fast.integrate import _dopri, ivp
+from granflow_fast.integrate import _status, ivp
 
 
 def gauss(**kwargs):
@@ -28,7 +28,7 @@ def test_nan_rhs_stops_with_non_finite():
     start = time.perf_counter()
     res = solve_ivp(P.nan_beyond, (0.0, 1.0), [1.0], args=(0.5,))
     assert time.perf_counter() - start < 1.0
-    assert res.code == _dopri.NON_FINITE == -3
+    assert res.code == _status.NON_FINITE == -3
     assert res.status == -1 and not res.success
     assert "non-finite" in res.message and res.message == MESSAGES[-3]
     assert res.t[-1] <= 0.5 and np.all(np.isfinite(res.y))
@@ -42,7 +42,7 @@ def test_nan_at_t0():
 
 def test_max_steps():
     res = gauss(t_span=(0.0, 10.0), rtol=1e-10, max_steps=5)
-    assert res.code == _dopri.MAX_STEPS_REACHED == -2 and res.status == -1
+    assert res.code == _status.MAX_STEPS_REACHED == -2 and res.status == -1
     assert len(res.t) == 6 and res.n_steps == 5 and res.t[-1] < 10.0
     assert "max_steps" in res.message
 
@@ -50,7 +50,7 @@ def test_max_steps():
 def test_step_underflow_past_blow_up():
     # y' = y**2, y(0) = 1 blows up at t = 1.
     res = solve_ivp(P.riccati, (0.0, 2.0), [1.0])
-    assert res.code == _dopri.STEP_UNDERFLOW == -1 and res.status == -1
+    assert res.code == _status.STEP_UNDERFLOW == -1 and res.status == -1
     assert res.message == MESSAGES[-1] == (
         "Required step size is less than spacing between numbers.")
     assert 0.999 < res.t[-1] < 1.0
@@ -113,13 +113,15 @@ def test_rtol_floor_warns_like_scipy():
     np.testing.assert_array_equal(res.y, floor.y)
 
 
-def test_solver_is_memoised():
+def test_kernel_is_memoised():
     gauss()
-    solver = ivp._SOLVERS[(P.gauss, ())]
+    key = [k for k in ivp._KERNELS if k[0] is P.gauss and not k[2]]
+    assert len(key) == 1
+    found = ivp._KERNELS[key[0]]
     start = time.perf_counter()
     gauss()
     assert time.perf_counter() - start < 0.5
-    assert ivp._SOLVERS[(P.gauss, ())] is solver
+    assert ivp._KERNELS[key[0]] is found
 
 
 # --- bad input -----------------------------------------------------------------
@@ -151,18 +153,18 @@ def python_function(t, y):
     (dict(y0=[]), "at least one"),
     (dict(y0=[1j, 2.0]), "real"),
     (dict(y0=["a", "b"]), "real"),
-    (dict(rtol=0.0), "rtol"),
     (dict(rtol=-1e-3), "rtol"),
     (dict(rtol=np.nan), "rtol"),
     (dict(rtol=np.inf), "rtol"),
-    (dict(atol=0.0), "atol"),
+    (dict(atol=-1e-6), "atol"),
     (dict(atol=[1e-6, -1e-6]), "atol"),
     (dict(atol=np.nan), "atol"),
     (dict(atol=[1e-6, 1e-6, 1e-6]), "atol.*shape"),
     (dict(atol=[[1e-6, 1e-6]]), "atol.*shape"),
     (dict(t_span=(0.0,)), "t_span"),
     (dict(t_span=(0.0, 1.0, 2.0)), "t_span"),
-    (dict(t_span=(0.0, np.inf)), "t_span"),
+    (dict(t_span=(np.inf, 1.0)), "t_span"),
+    (dict(t_span=(0.0, np.nan)), "t_span"),
     (dict(t_span=(np.nan, 1.0)), "t_span"),
     (dict(t_span=("a", 1.0)), "t_span"),
     (dict(t_span=5.0), "t_span"),

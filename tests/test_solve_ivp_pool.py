@@ -44,7 +44,7 @@ def test_warm_call_allocates_no_workspace(monkeypatch):
         osc(rtol=rtol, atol=np.full(2, 1e-8) if rtol == 1e-6 else 1e-6)
     assert calls == []
     key = (P.oscillator, (P.osc_position,), 2, ivp.EVENT_CAPACITY)
-    assert len(ivp._POOLS[key][1]) == 1
+    assert len(ivp._POOLS[key]) == 1
     # The spy sees a workspace that is new: another len(y0).
     solve_ivp(P.gauss, (0.0, 1.0), np.ones(7))
     assert calls == [(7, 0, ivp.EVENT_CAPACITY)]
@@ -113,12 +113,14 @@ def test_flat_workspace_views_and_lengths():
     # The layout of solve_ivp's two buffers: the views do not overlap (each
     # filled with its own value survives the others), and buffers of the
     # wrong length are refused.
-    from granflow_fast.integrate import _dopri
+    from granflow_fast.integrate import _workspace
     n, n_ev, cap = 3, 2, 4
-    n_float, n_int = _dopri.flat_sizes(n, n_ev, cap)
+    n_float, n_int = _workspace.flat_sizes(n, n_ev, cap)
     fbuf, ibuf = np.zeros(n_float), np.zeros(n_int, dtype=np.int64)
-    ws, atol, direction, terminal = _dopri.flat_views(fbuf, ibuf, n, n_ev, cap)
-    floats = [a for a in ws if a.dtype == np.float64] + [atol, direction]
+    ws, rtol, atol, direction, terminal = _workspace.flat_views(
+        fbuf, ibuf, n, n_ev, cap)
+    floats = [a for a in ws if a.dtype == np.float64] + [rtol, atol,
+                                                          direction]
     ints = [a for a in ws if a.dtype == np.int64] + [terminal]
     assert sum(a.size for a in floats) == n_float
     assert sum(a.size for a in ints) == n_int
@@ -132,4 +134,4 @@ def test_flat_workspace_views_and_lengths():
         assert np.all(a == k + 1)
     assert np.all(fbuf > 0) and np.all(ibuf > 0)
     with pytest.raises(ValueError, match="wrong length"):
-        _dopri.flat_views(fbuf[:-1], ibuf, n, n_ev, cap)
+        _workspace.flat_views(fbuf[:-1], ibuf, n, n_ev, cap)

@@ -1,5 +1,6 @@
 """solve_ivp reuses the last call's validated settings while the arguments
-compare equal (ivp._Prepared): a later call must still see every change."""
+compare equal (_options.Prepared): a later call must still see every
+change."""
 
 import math
 import warnings
@@ -121,15 +122,15 @@ def test_same_settings_another_fun_or_length():
 
 def test_equal_settings_are_validated_once(monkeypatch):
     # Positive control for the tests above: the reuse does happen.
-    from granflow_fast.integrate import ivp
+    from granflow_fast.integrate import _options
     calls = []
-    real = ivp._prepare
+    real = _options.prepare
 
     def spy(*a):
         calls.append(a)
         return real(*a)
 
-    monkeypatch.setattr(ivp, "_prepare", spy)
+    monkeypatch.setattr(_options, "prepare", spy)
     for t_end in (1.0, 2.0, 3.0):   # t_span is not part of the settings
         osc(rtol=1e-6, atol=1e-9, t_span=(0.0, t_end))
     assert len(calls) == 1
@@ -141,13 +142,14 @@ def test_equal_settings_are_validated_once(monkeypatch):
 
 def _spy_entry(prep, calls):
     # Replace the kept entry point by a wrapper that counts its calls.
-    types, entry = prep.entry
+    types, entry, addrs = prep.entry
 
     def spy(*a):
-        calls.append(a[3])
+        # a[3] is (addrs, args) for the generic kernel
+        calls.append(a[3] if addrs is None else a[3][1])
         return entry(*a)
 
-    prep.entry = (types, spy)
+    prep.entry = (types, spy, addrs)
 
 
 def test_the_compiled_entry_point_is_kept_per_argument_types():
@@ -183,7 +185,7 @@ def test_array_args_always_take_the_dispatcher():
         np.testing.assert_allclose(res.y[:, -1], [math.cos(2.0),
                                                   -2.0 * math.sin(2.0)],
                                    atol=1e-7)
-        assert ivp._LAST.entry == (None, None)
+        assert ivp._LAST.entry == (None, None, None)
 
 
 def test_python_ints_beyond_int64_are_not_given_the_int64_entry():
