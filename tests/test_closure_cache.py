@@ -1,6 +1,7 @@
 """The kernels make_solver builds for a module-level @njit(cache=True) fun are
 cached on disk under a key of fun's identity (integrate/_closure_cache.py):
-a new process loads them, and a change in fun's file is a miss."""
+a new process loads them, and a change in fun's file is a miss.  solve_ivp's
+generic kernel is cached once for every fun: a new fun loads it."""
 
 import json
 import math
@@ -43,13 +44,16 @@ CHILD = """
 import json, sys
 sys.path.insert(0, sys.argv[1])
 import numpy as np
-from granflow_fast.integrate import ivp, solve_ivp
+from granflow_fast.integrate import make_solver
 import userfun
-res = solve_ivp(userfun.rhs, (0.0, 50.0), np.array([0.0, 1.0, 0.0]),
-                args=(1.09,), events=userfun.ev, rtol=1e-9, atol=1e-12)
-kernel = ivp._SOLVERS[(userfun.rhs, (userfun.ev,))].integrate_flat
+S = make_solver(userfun.rhs, (userfun.ev,))
+ws = S.workspace(3, 1, 4)
+status, t, nfev, n_steps = S.integrate(
+    0.0, 50.0, np.array([0.0, 1.0, 0.0]), (1.09,), 1e-9, np.full(3, 1e-12),
+    0.0, np.inf, 100000, np.zeros(1), np.ones(1, np.int64), 8, ws)
+kernel = S.integrate
 print(json.dumps(dict(
-    t_event=res.t_events[0].tolist(), y_event=res.y_events[0].tolist(),
+    t_event=[float(ws.t_ev[0, 0])], y_event=[ws.y_ev[0, 0].tolist()],
     hits=sum(kernel.stats.cache_hits.values()),
     misses=sum(kernel.stats.cache_misses.values()))))
 """
@@ -90,7 +94,7 @@ def test_a_new_process_loads_the_kernel_and_an_edit_is_a_miss(tmp_path):
     assert third["misses"] == 1 and third["hits"] == 0
     # ... whose entry replaced the old one: one index, one data file.
     files = sorted(p.name for p in (tmp_path / "numba_cache").rglob("*")
-                   if "integrate_flat" in p.name)
+                   if "locals.integrate-" in p.name)
     assert len(files) == 2 and files[0].endswith(".1.nbc"), files
     assert files[1].endswith(".nbi")
     assert math.isclose(third["y_event"][0][2], 0.25 * math.pi,
@@ -169,18 +173,21 @@ TWO_FUNS_CHILD = """
 import json, sys
 sys.path.insert(0, sys.argv[1])
 import numpy as np
-from granflow_fast.integrate import ivp, solve_ivp
+from granflow_fast.integrate import make_solver
 import twofuns
 out = {}
 for name in sys.argv[2].split(","):
     fun = getattr(twofuns, name)
     events = (twofuns.g_event,) if name == "g" else ()
-    res = solve_ivp(fun, (0.0, 1.0), np.array([1.0]), args=(0.7,),
-                    rtol=1e-10, atol=1e-12, events=events or None)
-    out[name] = res.y[0, -1]
+    S = make_solver(fun, events)
+    ws = S.workspace(1, len(events), 4)
+    S.integrate(0.0, 1.0, np.array([1.0]), (0.7,), 1e-10, np.full(1, 1e-12),
+                0.0, np.inf, 100000, np.zeros(len(events)),
+                np.zeros(len(events), np.int64), 8, ws)
+    out[name] = ws.y[0]
     if events:
-        out["g_event"] = res.t_events[0].tolist()
-    kernel = ivp._SOLVERS[(fun, events)].integrate_flat
+        out["g_event"] = ws.t_ev[0, :ws.ev_count[0]].tolist()
+    kernel = S.integrate
     out["symbol_" + name] = [c.fndesc.mangled_name
                              for c in kernel.overloads.values()]
     out["hits_" + name] = sum(kernel.stats.cache_hits.values())
@@ -251,3 +258,47 @@ def test_identical_processes_give_a_closure_distinct_symbols(tmp_path):
         names.append(json.loads(out.stdout.strip().splitlines()[-1]))
     assert len(names[0]) == 1 and len(names[1]) == 1
     assert names[0] != names[1]
+
+
+GENERIC_CHILD = """
+import importlib, json, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+from granflow_fast.integrate import _generic, solve_ivp
+mod = importlib.import_module(sys.argv[2])
+res = solve_ivp(mod.fun, (0.0, 1.0), np.array([1.0]), args=(0.7,),
+                rtol=1e-10, atol=1e-12)
+kernel = _generic.flat_returning
+print(json.dumps(dict(y=res.y[0, -1],
+                      hits=sum(kernel.stats.cache_hits.values()),
+                      misses=sum(kernel.stats.cache_misses.values()))))
+"""
+
+
+def test_a_new_fun_loads_the_generic_kernel_from_the_cache(tmp_path):
+    # Issue 15: the integrator is compiled once, for every fun (per args
+    # types); a fun never seen before costs only its own compilation.
+    (tmp_path / "child3.py").write_text(GENERIC_CHILD)
+    (tmp_path / "fa.py").write_text(
+        "from numba import njit\n\n\n@njit\ndef fun(t, y, k):\n"
+        "    return -k * y\n")
+    (tmp_path / "fb.py").write_text(
+        "import numpy as np\nfrom numba import njit\n\n\n@njit\n"
+        "def fun(t, y, k):\n    return np.array([k * y[0]])\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
+
+    def child(module):
+        out = subprocess.run([sys.executable, str(tmp_path / "child3.py"),
+                              str(tmp_path), module], env=env,
+                             capture_output=True, text=True, timeout=900)
+        assert out.returncode == 0, out.stderr[-2000:]
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    first = child("fa")
+    second = child("fb")
+    assert math.isclose(first["y"], math.exp(-0.7), rel_tol=1e-8)
+    assert math.isclose(second["y"], math.exp(0.7), rel_tol=1e-8)
+    # The first process compiled and cached the kernel (unless an earlier
+    # run had), the second, with a new fun, loaded it.
+    assert first["hits"] + first["misses"] == 1
+    assert second["hits"] == 1 and second["misses"] == 0
