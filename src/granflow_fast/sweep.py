@@ -46,6 +46,7 @@ from . import api
 from ._parallel import numba_threads
 from ._validate import check_number
 from .physics import sweep as ks
+from .physics._native import CALLEE_RAISED
 
 #: Status code -> name of a sweep row.
 STATUS = {0: "ok", 1: "no_steady_flow", 2: "failed", 3: "invalid", -1: "pending"}
@@ -63,6 +64,7 @@ KERNEL_MESSAGES = {
     -21: "no iso-line from this depth can be tangent to the wall",
     -22: "the outer march in ln h did not reach the end of the flow (v -> 0)",
     ks.INVARIANT_VIOLATED: "invariant violated: Bagnold line shorter than its chord",
+    CALLEE_RAISED: "the compiled kernel raised an exception (see physics/_native.py)",
 }
 
 WALLS = ("rough", "no-slip")

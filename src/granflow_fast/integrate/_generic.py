@@ -2,51 +2,26 @@
 
 :func:`make_solver` compiles the whole integrator around each ``fun`` (about
 10 s with a cold cache).  ``solve_ivp`` instead calls a ``fun`` it has not
-seen through this module: the kernels here are compiled (and cached on disk
-by numba) once per calling convention and per types of ``args``, and take
-``fun`` and the events as the addresses of their compiled code, in an int64
-array.  A new ``fun`` then costs only its own compilation.
+seen through this module: the kernels here are compiled (and cached on disk)
+once per calling convention and per types of ``args``, and take ``fun`` and
+the events as the addresses of their compiled code, in an int64 array, called
+through numba's first-class function type (see
+:mod:`granflow_fast._numerics.first_class`, which also says what depends on
+numba's internals).  A new ``fun`` then costs only its own compilation, and
+an exception it raises propagates to ``solve_ivp``'s caller.
 
-The call goes through numba's first-class function type
-(``numba.types.FunctionType``, documented under "First-class function
-types"): the kernels build a ``FunctionType`` value from the two addresses
-that numba's own unboxing of a jitted function stores in it (the C wrapper
-and the function in numba's calling convention, ``jit_addr``), and numba
-lowers the call.  Through ``jit_addr`` the call keeps numba's calling
-convention, so an exception raised in ``fun`` or an event propagates to the
-caller, as for a direct call.  (Passing the dispatcher itself as a
-``FunctionType`` argument from Python does the same but costs ~185 us per
-call to unbox, measured; the addresses cost nothing.)
-
-What depends on numba's internals, and is checked at import
-(:data:`AVAILABLE`; ``tests/test_generic.py`` fails if it is False):
-
-* the members ``c_addr``, ``py_addr``, ``jit_addr`` of the data model of
-  ``FunctionType`` (``numba/experimental/function_type.py``), set by name;
-* ``_get_wrapper_address`` and ``_get_jit_address`` of the same module, the
-  functions numba's unboxing calls to get them.
-
-If a numba upgrade changes them, :data:`AVAILABLE` is False and
-``solve_ivp`` falls back to :func:`make_solver` (slower start, same
-results).  The numba range these were checked with is pinned in
-``pyproject.toml``.
+If the installed numba lacks what this path needs (``AVAILABLE`` False), or a
+``fun`` does not compile to the signature here, ``solve_ivp`` falls back to
+:func:`make_solver` (slower start, same results).
 """
 
 import numpy as np
 from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
 
+from .._numerics import first_class
 from . import _closure_cache
 from ._driver import build_kernels
 from ._solver import RHS_SHAPE_ERROR
-
-try:
-    from numba.core.datamodel import default_manager as _dmm
-    from numba.experimental.function_type import (_get_jit_address,
-                                                  _get_wrapper_address)
-except ImportError:   # pragma: no cover - numba changed
-    _get_jit_address = _get_wrapper_address = _dmm = None
 
 #: Type of ``y`` and ``dydt`` as the kernels pass them.
 STATE = types.Array(types.float64, 1, "C")
@@ -64,49 +39,14 @@ def event_signature(arg_types):
     return types.float64(types.float64, STATE, *arg_types)
 
 
-def _model_ok():
-    if _dmm is None:
-        return False
-    try:
-        model = _dmm.lookup(types.FunctionType(event_signature(())))
-        return {"c_addr", "py_addr", "jit_addr"} <= set(model._fields)
-    except Exception:   # pragma: no cover - numba changed
-        return False
+#: Whether this path works with the installed numba.
+AVAILABLE = first_class.AVAILABLE
 
-
-#: Whether this path works with the installed numba (checked at import).
-AVAILABLE = _model_ok()
-
-
-def _function_value(context, builder, ftype, c_addr, jit_addr):
-    vp = context.get_value_type(types.voidptr)
-    fn = cgutils.create_struct_proxy(ftype)(context, builder)
-    fn.c_addr = builder.inttoptr(c_addr, vp)
-    fn.py_addr = vp(None)
-    fn.jit_addr = builder.inttoptr(jit_addr, vp)
-    return fn._getvalue()
-
-
-def _function_intrinsic(make_signature):
-    # An intrinsic (c_addr, jit_addr, args) -> FunctionType value whose
-    # signature make_signature builds from the types of the tuple args.
-
-    @intrinsic
-    def function(typingctx, c_addr, jit_addr, args):
-        ftype = types.FunctionType(make_signature(tuple(args.types)))
-
-        def codegen(context, builder, signature, llargs):
-            return _function_value(context, builder, ftype, llargs[0],
-                                   llargs[1])
-
-        return ftype(c_addr, jit_addr, args), codegen
-
-    return function
-
-
-_inplace_fun = _function_intrinsic(lambda a: rhs_signature(a, True))
-_returning_fun = _function_intrinsic(lambda a: rhs_signature(a, False))
-_event_fun = _function_intrinsic(event_signature)
+_inplace_fun = first_class.addresses_intrinsic(
+    lambda a: rhs_signature(a, True))
+_returning_fun = first_class.addresses_intrinsic(
+    lambda a: rhs_signature(a, False))
+_event_fun = first_class.addresses_intrinsic(event_signature)
 
 # args of the kernels here: (addrs, user_args), addrs an int64 array of shape
 # (1 + n_events, 2): row 0 fun's (c_addr, jit_addr), row 1 + e event e's.
@@ -196,8 +136,7 @@ def addresses(fun, events, arg_types, inplace):
     addrs = np.zeros((1 + len(events), 2), dtype=np.int64)
     try:
         for row, (disp, sig) in enumerate(zip((fun,) + tuple(events), sigs)):
-            c_addr = _get_wrapper_address(disp, sig)
-            jit_addr = _get_jit_address(disp, sig)
+            c_addr, jit_addr = first_class.addresses_of(disp, sig)
             if not (c_addr > 0 and jit_addr > 0):
                 return None
             addrs[row] = c_addr, jit_addr

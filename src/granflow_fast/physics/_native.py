@@ -7,10 +7,18 @@ took 150 s to compile, although the callee itself was already cached; the loops 
 :mod:`granflow_fast.physics.sweep` and :mod:`granflow_fast.physics.phasemap` would
 each pay that again, on every fresh install.
 
-Instead, the loops receive the address of the callee's C wrapper (the function numba
-builds for every compiled signature, and that its first-class function types call) as
-an ``int64`` argument and call it through :func:`make_caller`.  The address is a run-time
-argument, so the loops stay cacheable, and they compile in about a second.
+Instead, the loops receive the address of the callee's compiled code as an ``int64``
+argument and call it through :func:`make_caller`.  The address is a run-time argument,
+so the loops stay cacheable, and they compile in about a second.
+
+No error hides.  The call goes through numba's first-class function type, to the
+callee in numba's own calling convention (:mod:`granflow_fast._numerics.first_class`),
+inside a ``try``: if the callee raises, or the address is 0, the call returns the
+*failed result* of its declared type instead, every integer of it
+:data:`CALLEE_RAISED`, every float NaN, every array empty (and None for None), so that
+the caller's status check fails.  (numba does not propagate an exception out of a
+``prange`` loop: it would be lost, measured; through the C wrapper, which this module
+called before, it came back as a zero-filled result with status OK.)
 
 Safety: the caller is compiled against an explicit, declared signature (``argtypes``,
 ``restype``).  :meth:`NativeFunction.address` checks, in every process and before every
@@ -22,15 +30,84 @@ any arrays in it) is a new reference that the caller releases.
 
 from __future__ import annotations
 
-from llvmlite import ir
-from numba import types
+import math
+
+import numpy as np
+from numba import njit, types
 from numba.core import cgutils
 from numba.core.errors import TypingError
 from numba.extending import intrinsic
 
+from .._numerics import first_class
+
+#: Every integer of the failed result of a native call whose callee raised (or whose
+#: address was 0): the callers read it as a kernel status, which is then not OK.
+CALLEE_RAISED = -40
+
+
+def _failed_builder(restype):
+    # An njit function returning the failed result of type restype.
+    if isinstance(restype, types.BaseTuple):
+        rest = _empty_tuple
+        for t in reversed(restype.types):
+            rest = _prepend(_failed_builder(t), rest)
+        return rest
+    if isinstance(restype, types.Integer):
+        return _integer_failed
+    if isinstance(restype, types.Float):
+        return _float_failed
+    if isinstance(restype, types.Boolean):
+        return _false
+    if isinstance(restype, types.NoneType):
+        return _none
+    if isinstance(restype, types.Array) and restype.layout == "C":
+        return _empty_array(restype.ndim, np.dtype(str(restype.dtype)))
+    raise TypeError(f"native call: no failed result for {restype}")
+
+
+@njit(inline="always")
+def _empty_tuple():
+    return ()
+
+
+@njit(inline="always")
+def _integer_failed():
+    return CALLEE_RAISED
+
+
+@njit(inline="always")
+def _float_failed():
+    return math.nan
+
+
+@njit(inline="always")
+def _false():
+    return False
+
+
+@njit(inline="always")
+def _none():
+    return None
+
+
+def _prepend(first, rest):
+    @njit(inline="always")
+    def failed():
+        return (first(),) + rest()
+    return failed
+
+
+def _empty_array(ndim, dtype):
+    shape = (0,) * ndim
+
+    @njit(inline="always")
+    def failed():
+        return np.empty(shape, dtype)
+    return failed
+
 
 def make_caller(argtypes, restype):
-    """An intrinsic ``call(address, args)`` for C wrappers of signature ``restype(*argtypes)``.
+    """``call(address, args)`` for kernels of signature ``restype(*argtypes)``.
 
     Parameters
     ----------
@@ -39,30 +116,24 @@ def make_caller(argtypes, restype):
 
     Returns
     -------
-    intrinsic
+    njit function
         To be used in jitted code as ``call(addr, (a0, a1, ...))`` with ``addr`` an int64
         from :meth:`NativeFunction.address`; the argument tuple must have exactly the
-        declared types.
+        declared types.  Returns the callee's result, or the failed result (see the
+        module docstring) if the callee raised or ``addr`` is 0.
     """
-    argtypes = tuple(argtypes)
+    function_at = first_class.jit_address_intrinsic(argtypes, restype)
+    failed = _failed_builder(restype)
 
-    @intrinsic
-    def call(typingctx, addr, args):
-        if not isinstance(addr, types.Integer):
-            raise TypingError("the address must be an integer")
-        if not isinstance(args, types.BaseTuple) or tuple(args.types) != argtypes:
-            raise TypingError(f"native call: arguments {args} do not match {argtypes}")
-        sig = restype(addr, args)
-
-        def codegen(context, builder, signature, llargs):
-            ll_ret = context.get_value_type(restype)
-            ll_args = [context.get_value_type(t) for t in argtypes]
-            fnty = ir.FunctionType(ll_ret, ll_args)
-            fnptr = builder.inttoptr(llargs[0], fnty.as_pointer())
-            vals = cgutils.unpack_tuple(builder, llargs[1], len(argtypes))
-            return builder.call(fnptr, vals)
-
-        return sig, codegen
+    @njit
+    def call(addr, args):
+        if addr == 0:
+            return failed()
+        callee = function_at(addr, args)
+        try:
+            return callee(*args)
+        except Exception:   # noqa: BLE001 - the failed result says so
+            return failed()
 
     return call
 
@@ -86,7 +157,9 @@ class NativeFunction:
         self._addr = None
 
     def address(self):
-        """The C-wrapper address (compiles or loads the callee on first use)."""
+        """The callee's address in numba's calling convention (compiles or loads the
+        callee on first use); checked: the compiled signature is the declared one and
+        the address is not 0."""
         if self._addr is None:
             d = self.dispatcher
             d.compile(self.argtypes)
@@ -97,8 +170,10 @@ class NativeFunction:
                     f"{d.__qualname__} now returns {got}, but the compiled loops that call it "
                     f"were built for {self.restype}: update the declaration in "
                     "granflow_fast.physics (the callers must be rebuilt)")
-            self._addr = int(cres.library.get_pointer_to_function(
-                cres.fndesc.llvm_cfunc_wrapper_name))
+            _, addr = first_class.addresses_of(d, self.restype(*self.argtypes))
+            if not addr > 0:
+                raise RuntimeError(f"{d.__qualname__}: no compiled code at its address")
+            self._addr = int(addr)
         return self._addr
 
 
