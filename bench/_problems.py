@@ -118,3 +118,31 @@ def pendulum_rhs(t, y):
 def pendulum_rhs_inplace(t, y, dydt):
     dydt[0] = y[1]
     dydt[1] = -math.sin(y[0])
+
+
+# scipy's fastest form of the same right-hand sides: plain Python returning a list
+# (scipy wraps fun in np.asarray; no numpy temporaries inside).
+
+def cf_rhs_list(t, y, R):
+    ca = math.cos(y[2])
+    return [y[1] * ca, -y[1] * math.sin(y[2]), R - ca]
+
+
+def cf_event_py(t, y, R):
+    return y[2] - HALF_PI
+
+
+cf_event_py.terminal = True
+cf_event_py.direction = 1.0
+
+
+def arenstorf_rhs_list(t, y, mu):
+    mu1 = 1.0 - mu
+    a = y[0] + mu
+    b = y[0] - mu1
+    r1 = a * a + y[1] * y[1]
+    r2 = b * b + y[1] * y[1]
+    d1 = r1 * math.sqrt(r1)
+    d2 = r2 * math.sqrt(r2)
+    return [y[2], y[3], y[0] + 2.0 * y[3] - mu1 * a / d1 - mu * b / d2,
+            y[1] - 2.0 * y[2] - mu1 * y[1] / d1 - mu * y[1] / d2]

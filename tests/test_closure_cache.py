@@ -11,6 +11,7 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
 from numba import njit
 from numba.core.caching import NullCache
 
@@ -302,3 +303,17 @@ def test_a_new_fun_loads_the_generic_kernel_from_the_cache(tmp_path):
     # run had), the second, with a new fun, loaded it.
     assert first["hits"] + first["misses"] == 1
     assert second["hits"] == 1 and second["misses"] == 0
+
+
+def test_symbol_ids_are_verified_at_import(monkeypatch):
+    # _symbol_ids checks that numba really draws its random ids (an internal
+    # of numba); with numba's own counter back in place, the check fails.
+    import itertools
+
+    from numba.core.bytecode import FunctionIdentity
+
+    from granflow_fast import _symbol_ids
+    _symbol_ids.verify()   # in effect now
+    monkeypatch.setattr(FunctionIdentity, "_unique_ids", itertools.count(1))
+    with pytest.raises(ImportError, match="random"):
+        _symbol_ids.verify()

@@ -16,21 +16,32 @@ probability 2**-62 per pair.
 Importing :mod:`granflow_fast` installs the random ids, before anything is
 compiled; it changes the ids of every function numba compiles afterwards in
 the process, and nothing else (numba's cache keys do not contain them).
+
+This relies on numba's internals (``FunctionIdentity._unique_ids``, and the
+id in the mangled name), so :func:`verify` checks at import that it took
+effect: the next function identity numba makes has the id just drawn here,
+and the mangled name carries it.  If not (a numba upgrade changed them),
+importing :mod:`granflow_fast` raises ImportError instead of risking wrong
+code from the cache; numba's range is pinned in ``pyproject.toml``.
 """
 
 import secrets
 
+from numba.core import funcdesc
 from numba.core.bytecode import FunctionIdentity
 
 
 class RandomIds:
     """Iterator of random 62-bit positive ids, in place of numba's counter."""
 
+    last = None
+
     def __iter__(self):
         return self
 
     def __next__(self):
-        return secrets.randbits(62) + 1
+        self.last = secrets.randbits(62) + 1
+        return self.last
 
 
 def install():
@@ -39,4 +50,26 @@ def install():
         FunctionIdentity._unique_ids = RandomIds()
 
 
+def _probe():
+    return None
+
+
+def verify():
+    """Raise ImportError unless numba's next function id comes from
+    :class:`RandomIds` and reaches the mangled symbol name."""
+    ids = FunctionIdentity._unique_ids
+    ident = FunctionIdentity.from_function(_probe)
+    ok = (isinstance(ids, RandomIds) and ident.unique_id == ids.last
+          and ident.unique_name.endswith(f"${ids.last}")
+          and f"v{ids.last}" in funcdesc.default_mangler(
+              "granflow_fast._symbol_ids._probe", (), uid=ident.unique_id))
+    if not ok:
+        raise ImportError(
+            "granflow_fast._symbol_ids: numba's function ids are not the random "
+            "ones installed here (numba's internals changed?), so kernels cached "
+            "by different processes could share symbol names; use the numba "
+            "version pinned in pyproject.toml")
+
+
 install()
+verify()
