@@ -209,3 +209,9 @@ def interp_loglog(x_query, xs, ys):
 def print_flush(*a):
     print(*a, flush=True)
     sys.stdout.flush()
+
+
+def numba_types(values):
+    """The numba types of ``values`` (as solve_ivp keys its kernels by them)."""
+    from numba import typeof
+    return [typeof(v) for v in values]

@@ -75,9 +75,14 @@ def main():
     # Entry points loaded from numba's cache (integrate/_closure_cache.py)
     # rather than compiled, in this process.
     hits = 0
-    for solver in list(getattr(integrate.ivp, "_SOLVERS", {}).values()) + [S]:
-        for kernel in (solver.integrate_flat, solver.integrate):
-            hits += sum(kernel.stats.cache_hits.values())
+    kernels = [S.integrate]
+    generic = getattr(integrate, "_generic", None)
+    if generic is not None:
+        kernels += [generic.flat_inplace, generic.flat_returning]
+    for solver in getattr(integrate.ivp, "_SOLVERS", {}).values():
+        kernels += [solver.integrate_flat, solver.integrate]
+    for kernel in kernels:
+        hits += sum(kernel.stats.cache_hits.values())
     out["closure_cache_hits"] = hits
     print(json.dumps(out))
 
@@ -95,8 +100,81 @@ def physics(out):
     out["physics_warm"] = time.perf_counter() - t
 
 
+NEW_FUN_MODULE = """
+import numpy as np
+from numba import njit
+
+
+@njit
+def fun(t, y, k):
+    return np.array([y[1], -k * y[0]])
+
+
+@njit
+def fun_inplace(t, y, dydt, k):
+    dydt[0] = y[1]
+    dydt[1] = -k * y[0]
+
+
+def fun_python(t, y, k):
+    return [y[1], -k * y[0]]
+"""
+
+
+def new_fun(out, directory, name, how):
+    """The first result for a function no process has compiled: ``how`` is
+    granflow (solve_ivp), granflow-inplace, scipy, cyrk (CyRK's numba RK45,
+    nbsolve_ivp) or numbalsoda (its dop853 on a cfunc)."""
+    path = Path(directory) / f"{name}.py"
+    path.write_text(NEW_FUN_MODULE)
+    sys.path.insert(0, directory)
+    import importlib
+
+    import numpy as np
+    mod = importlib.import_module(name)
+    y0 = np.array([1.0, 0.0])
+    span = (0.0, 10.0)
+    if how.startswith("granflow"):
+        from granflow_fast.integrate import solve_ivp
+        inplace = how == "granflow-inplace"
+        sol = solve_ivp(mod.fun_inplace if inplace else mod.fun, span, y0, args=(2.0,),
+                        rtol=1e-8, atol=1e-10, inplace=inplace)
+        y_end = sol.y[:, -1]
+    elif how == "scipy":
+        import scipy.integrate
+        sol = scipy.integrate.solve_ivp(mod.fun_python, span, y0, args=(2.0,), rtol=1e-8,
+                                        atol=1e-10)
+        y_end = sol.y[:, -1]
+    elif how == "cyrk":
+        from CyRK import nbsolve_ivp
+        sol = nbsolve_ivp(mod.fun, span, y0, args=(2.0,), rtol=1e-8, atol=1e-10)
+        y_end = sol.y[:, -1]
+    elif how == "numbalsoda":
+        from numba import cfunc
+        import numbalsoda
+
+        @cfunc(numbalsoda.lsoda_sig)
+        def rhs(t, y, dy, p):
+            dy[0] = y[1]
+            dy[1] = -p[0] * y[0]
+
+        usol, ok = numbalsoda.dop853(rhs.address, y0, np.array(span),
+                                     data=np.array([2.0]), rtol=1e-8, atol=1e-10)
+        y_end = usol[-1]
+    else:
+        raise ValueError(how)
+    out["first_result"] = since()
+    k = 2.0 ** 0.5
+    out["error"] = float(abs(y_end[0] - np.cos(k * 10.0)))
+
+
 if __name__ == "__main__":
-    if "--physics" in sys.argv:
+    if "--new-fun" in sys.argv:
+        i = sys.argv.index("--new-fun")
+        res = {}
+        new_fun(res, *sys.argv[i + 1:i + 4])
+        print(json.dumps(res))
+    elif "--physics" in sys.argv:
         res = {}
         physics(res)
         print(json.dumps(res))

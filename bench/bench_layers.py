@@ -9,10 +9,10 @@ scipy's RK45, this times, with interleaved repeats:
 - its kernel ``integrate_flat`` from Python through the compiled entry point that
   ``solve_ivp`` uses (unboxing the 14 arguments, the kernel, boxing its result) and in an
   njit loop (the kernel alone);
-- two copies of ``solve_ivp`` made from its source text in which the kernel call is
-  replaced by a stub returning a fresh copy of that call's result (so the Python layer
-  is timed alone): one complete, one that returns right after the kernel call (its
-  checks, settings cache and workspace pool, without building scipy's result);
+- ``solve_ivp`` with its kernel call (``ivp._run``) replaced by a stub returning a
+  fresh copy of that call's result (so the Python layer is timed alone): complete, and
+  with the building of scipy's result (``ivp._result``) replaced too (its checks,
+  settings cache and workspace pool only);
 - the stub alone;
 - the event's share of the kernel: the kernel with n_sub = 1 (event values at the step
   ends only) and a kernel built without events, run to the exact tangency s_t.
@@ -28,7 +28,6 @@ Run: ``PYTHONPATH=src python bench/bench_layers.py`` (~1.5 minutes); writes
 
 from __future__ import annotations
 
-import inspect
 import json
 
 import numpy as np
@@ -40,34 +39,30 @@ from bench_integrator import make_flat_loop
 
 RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 ATOL_FACTOR = 1e-3
-#: Text of solve_ivp's kernel call and of the first statement after the pool's
-#: ``finally`` (the start of building the result).
-KERNEL_CALL = "(kernel or solver.integrate_flat)("
-RESULT_START = "    if not ok:\n"
-STUB_NAME = "_BENCH_STUB"
 
 COLUMNS = ("scipy RK45", "solve_ivp", "kernel from Python", "kernel in an njit loop",
-           "solve_ivp copy, stub kernel", "same, without building the result", "stub",
+           "solve_ivp, stub kernel", "same, without building the result", "stub",
            "kernel in an njit loop, n_sub = 1", "kernel without events, to s_t")
 
 
-def _copies_with_stub(ivp, stub):
-    """Two copies of ``ivp.solve_ivp`` whose kernel call is ``stub(...)``: complete, and
-    returning the kernel's output array before the result is built."""
-    src = inspect.getsource(ivp.solve_ivp)
-    if src.count(KERNEL_CALL) != 1 or src.count(RESULT_START) != 1:
-        raise RuntimeError("solve_ivp's source no longer has the statements this script "
-                           "edits; update KERNEL_CALL / RESULT_START")
-    with_stub = src.replace(KERNEL_CALL, STUB_NAME + "(")
-    cut = with_stub.index(RESULT_START)
-    truncated = with_stub[:cut] + "    return out\n"
-    copies = []
-    for text in (with_stub, truncated):
-        namespace = dict(vars(ivp))
-        namespace[STUB_NAME] = stub
-        exec(compile(text, f"<bench copy of {ivp.__name__}.solve_ivp>", "exec"), namespace)
-        copies.append(namespace["solve_ivp"])
-    return copies
+class _Stubbed:
+    """``solve_ivp`` with ``ivp._run`` (the kernel call) replaced by ``stub`` and, if
+    ``no_result``, ``ivp._result`` (building scipy's result) by a function returning
+    the kernel's output array; the real functions are put back after each call."""
+
+    def __init__(self, ivp, stub, no_result):
+        self.ivp, self.stub, self.no_result = ivp, stub, no_result
+
+    def __call__(self, *a, **k):
+        ivp = self.ivp
+        run, result = ivp._run, ivp._result
+        ivp._run = self.stub
+        if self.no_result:
+            ivp._result = lambda *r: r[-2]
+        try:
+            return ivp.solve_ivp(*a, **k)
+        finally:
+            ivp._run, ivp._result = run, result
 
 
 def measure(rtol):
@@ -84,45 +79,46 @@ def measure(rtol):
     res = ours()
     ours()   # the second call goes through the compiled entry point
     prep = ivp._LAST
-    entry_types, entry = prep.entry
+    entry_types, entry, addrs = prep.entry
     if entry is None:
         raise RuntimeError("solve_ivp kept no compiled entry point for these args")
-    solver, free = prep.pool_n[1]
-    slot = free[-1]
+    slot = prep.pool_n[1][-1]
     cap = ivp.EVENT_CAPACITY
-    kernel_args = (0.0, P.CF_S_MAX, y0, args, prep.rtol, prep.first, prep.max_step,
-                   prep.max_steps, prep.n_sub, prep.screen, prep.dense, slot.fbuf,
-                   slot.ibuf, cap)
-    head = entry(*kernel_args)
-    scalars, out = head[:7], head[7]
+    kargs = args if addrs is None else (addrs, args)
+    kernel_args = (0.0, P.CF_S_MAX, y0, kargs, prep.first, prep.max_step,
+                   prep.max_steps, prep.n_sub, prep.dense, slot.fbuf, slot.ibuf, cap)
+    recorded = ivp._run(prep, 0.0, P.CF_S_MAX, y0, args, prep.dense)
 
     def stub(*_):
-        return scalars + (out.copy(),)
+        return recorded[:-1] + (recorded[-1].copy(),)
 
-    full_copy, truncated_copy = _copies_with_stub(ivp, stub)
+    full_copy = _Stubbed(ivp, stub, False)
+    truncated_copy = _Stubbed(ivp, stub, True)
     r_copy = ours(full_copy)
     if not (np.array_equal(r_copy.t, res.t) and np.array_equal(r_copy.y, res.y)
             and r_copy.t_events[0].tolist() == res.t_events[0].tolist()):
-        raise RuntimeError("the stub copy of solve_ivp does not reproduce its result")
+        raise RuntimeError("solve_ivp with the stub kernel does not reproduce its result")
     # bench_integrator's njit loop fixes first_step, max_step and max_steps at
     # solve_ivp's defaults, which these calls use.
     if (prep.first, prep.max_step, prep.max_steps, prep.dense) != (
             0.0, np.inf, 100_000, False):
         raise RuntimeError("solve_ivp's defaults changed; update the njit loop")
-    loop = make_flat_loop(solver.integrate_flat)
-    loop_args = (P.CF_S_MAX, y0, args, prep.rtol, prep.n_sub, prep.screen, slot.fbuf,
-                 slot.ibuf, cap)
+    kernel = ivp._KERNELS[(P.cf_rhs, (P.cf_event,), False,
+                           tuple(C.numba_types(args)))][0]
+    loop = make_flat_loop(kernel)
+    loop_args = (P.CF_S_MAX, y0, kargs, prep.n_sub, slot.fbuf, slot.ibuf, cap)
     loop(1, *loop_args)
     # The event's share of the kernel: the same kernel sampling each step's event
-    # values at its ends only (n_sub = 1, as scipy), and a kernel built without events
+    # values at its ends only (n_sub = 1, as scipy), and the kernel without events
     # run to the exact tangency s_t (the same steps up to the last).
-    nsub1_args = loop_args[:4] + (1,) + loop_args[5:]
-    no_event = ivp._solver_for(P.cf_rhs, ())
-    slot0 = ivp._Slot(len(y0), 0, cap)
-    slot0.set_atol(atol, None)
-    loop0 = make_flat_loop(no_event.integrate_flat)
-    loop0_args = (P.cf_s_t(P.CF_R),) + loop_args[1:6] + (slot0.fbuf, slot0.ibuf, cap)
-    loop0(1, *loop0_args)
+    nsub1_args = loop_args[:3] + (1,) + loop_args[4:]
+    solve_ivp(P.cf_rhs, (0.0, P.cf_s_t(P.CF_R)), y0, args=args, rtol=rtol, atol=atol)
+    prep0 = ivp._LAST
+    slot0 = prep0.pool_n[1][-1]
+    addrs0 = prep0.entry[2]
+    loop0_args = (P.cf_s_t(P.CF_R), y0, args if addrs0 is None else (addrs0, args),
+                  prep.n_sub, slot0.fbuf, slot0.ibuf, cap)
+    loop(1, *loop0_args)
     n_loop = 1000
     sci_fun, sci_ev = P.cf_rhs.py_func, P.cf_event.py_func
     calls = {
@@ -132,11 +128,11 @@ def measure(rtol):
         "solve_ivp": ours,
         "kernel from Python": lambda: entry(*kernel_args),
         "kernel in an njit loop": lambda: loop(n_loop, *loop_args),
-        "solve_ivp copy, stub kernel": lambda: ours(full_copy),
+        "solve_ivp, stub kernel": lambda: ours(full_copy),
         "same, without building the result": lambda: ours(truncated_copy),
         "stub": stub,
         "kernel in an njit loop, n_sub = 1": lambda: loop(n_loop, *nsub1_args),
-        "kernel without events, to s_t": lambda: loop0(n_loop, *loop0_args),
+        "kernel without events, to s_t": lambda: loop(n_loop, *loop0_args),
     }
     timings = C.timeit_group(list(calls.values()))
     row = dict(rtol=rtol, nfev=int(res.nfev), n_steps=int(res.n_steps))
@@ -146,8 +142,8 @@ def measure(rtol):
         row[name] = t_min * f
         row[name + " (median)"] = t_med * f
     row["budget"] = row["scipy RK45"] / 100.0
-    row["python layer"] = row["solve_ivp copy, stub kernel"] - row["stub"]
-    row["result building"] = (row["solve_ivp copy, stub kernel"]
+    row["python layer"] = row["solve_ivp, stub kernel"] - row["stub"]
+    row["result building"] = (row["solve_ivp, stub kernel"]
                               - row["same, without building the result"])
     row["boxing"] = row["kernel from Python"] - row["kernel in an njit loop"]
     row["floor"] = row["kernel from Python"] + row["result building"]
@@ -165,13 +161,13 @@ def report(rows, info):
            "Constant-friction characteristic (problem (a) of `bench_integrator.py`, "
            "terminal event at α = π/2), atol = 1e-3·rtol, solve_ivp's defaults. All "
            "columns of one rtol timed with interleaved repeats; t_min (median in "
-           "brackets). The two `solve_ivp` copies are made from its source with the "
-           "kernel call replaced by a stub that returns a fresh copy of the kernel's "
-           "result (checked to give the same result as `solve_ivp`): Python layer = "
-           "stub copy − stub; result building (the `OdeResult` dict and its arrays) = "
-           "stub copy − the copy that returns before building it; boxing = kernel from "
+           "brackets). The stubbed `solve_ivp` calls have the kernel call (`ivp._run`) "
+           "replaced by a stub that returns a fresh copy of its result (checked to give "
+           "the same result as `solve_ivp`): Python layer = stubbed − stub; result "
+           "building (the `OdeResult` dict and its arrays) = stubbed − stubbed without "
+           "building it (`ivp._result` stubbed too); boxing = kernel from "
            "Python − kernel in an njit loop; the event's share of the kernel = kernel "
-           "in an njit loop − a kernel built without events, run to the exact tangency "
+           "in an njit loop − the kernel without events, run to the exact tangency "
            "s_t (the same steps up to the last); of it, n_sub = 8 vs 1 = kernel − the same "
            "kernel with n_sub = 1 (event values at the step ends only; negative where the "
            "finer bracket shortens the root search more than sampling costs). Budget = scipy "

@@ -115,7 +115,7 @@ def test_rtol_floor_warns_like_scipy():
 
 def test_kernel_is_memoised():
     gauss()
-    key = [k for k in ivp._KERNELS if k[0] is P.gauss and not k[2]]
+    key = [k for k in ivp._KERNELS if k[0] is P.gauss and k[1] == () and not k[2]]
     assert len(key) == 1
     found = ivp._KERNELS[key[0]]
     start = time.perf_counter()
