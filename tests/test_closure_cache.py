@@ -278,7 +278,9 @@ print(json.dumps(dict(y=res.y[0, -1],
 
 def test_a_new_fun_loads_the_generic_kernel_from_the_cache(tmp_path):
     # Issue 15: the integrator is compiled once, for every fun (per args
-    # types); a fun never seen before costs only its own compilation.
+    # types); a fun never seen before costs only its own compilation.  The
+    # children use this process's cache (the suite's), where the kernel may
+    # already be.
     (tmp_path / "child3.py").write_text(GENERIC_CHILD)
     (tmp_path / "fa.py").write_text(
         "from numba import njit\n\n\n@njit\ndef fun(t, y, k):\n"
@@ -286,7 +288,7 @@ def test_a_new_fun_loads_the_generic_kernel_from_the_cache(tmp_path):
     (tmp_path / "fb.py").write_text(
         "import numpy as np\nfrom numba import njit\n\n\n@njit\n"
         "def fun(t, y, k):\n    return np.array([k * y[0]])\n")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
+    env = dict(os.environ)
 
     def child(module):
         out = subprocess.run([sys.executable, str(tmp_path / "child3.py"),
