@@ -78,7 +78,7 @@ def main():
     kernels = [S.integrate]
     generic = getattr(integrate, "_generic", None)
     if generic is not None:
-        kernels += [generic.flat_inplace, generic.flat_returning]
+        kernels += [generic.flat_inplace]
     for solver in getattr(integrate.ivp, "_SOLVERS", {}).values():
         kernels += [solver.integrate_flat, solver.integrate]
     for kernel in kernels:

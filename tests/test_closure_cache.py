@@ -269,7 +269,7 @@ from granflow_fast.integrate import _generic, solve_ivp
 mod = importlib.import_module(sys.argv[2])
 res = solve_ivp(mod.fun, (0.0, 1.0), np.array([1.0]), args=(0.7,),
                 rtol=1e-10, atol=1e-12)
-kernel = _generic.flat_returning
+kernel = _generic.flat_inplace
 print(json.dumps(dict(y=res.y[0, -1],
                       hits=sum(kernel.stats.cache_hits.values()),
                       misses=sum(kernel.stats.cache_misses.values()))))

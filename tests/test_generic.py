@@ -84,20 +84,38 @@ def event_returns_a_bool(t, y):
     return y[0] > 0.5
 
 
-def test_a_fun_off_the_generic_signature_takes_make_solver():
-    # A tuple result does not fit the first-class signature (an array):
-    # make_solver's kernel, which accepts it, is used instead.
+def test_a_tuple_result_and_a_bool_event_work():
+    # fun may return any sequence numba can index (here a tuple), through
+    # its adapter; an event's result is cast to float64.
     res = solve_ivp(returns_a_tuple, (0.0, 1.0), [1.0, 1.0], rtol=1e-10,
                     atol=1e-12)
     np.testing.assert_allclose(res.y[:, -1], [math.exp(-1), math.exp(-2)],
                                rtol=1e-9)
     kernel, addrs = ivp._KERNELS[(returns_a_tuple, (), False, ())]
-    assert addrs is None
+    assert kernel is _generic.flat_inplace and addrs is not None
     # An event returning a bool is cast to a float (1, then 0): the first
     # sample with y <= 1/2 is the crossing (y = 1/2 at t = sqrt(2 ln 2)).
     res = solve_ivp(P.gauss, (0.0, 2.0), [1.0], events=event_returns_a_bool)
     assert res.t_events[0].size == 1 and res.y_events[0][0, 0] <= 0.5
     assert abs(res.t_events[0][0] - math.sqrt(2 * math.log(2))) < 0.1
+
+
+def test_without_the_first_class_path_make_solver_gives_the_same(
+        monkeypatch):
+    # The fallback (numba's internals changed: AVAILABLE False) compiles the
+    # integrator around fun instead: same steps, same answer.
+    kw = dict(args=(1.0,), rtol=1e-8, atol=1e-10, events=P.osc_position)
+    ref = solve_ivp(P.oscillator, (0.0, 7.0), [1.0, 0.0], **kw)
+    monkeypatch.setattr(_generic, "AVAILABLE", False)
+    monkeypatch.setattr(ivp, "_KERNELS", {})
+    monkeypatch.setattr(ivp, "_LAST", None)
+    res = solve_ivp(P.oscillator, (0.0, 7.0), [1.0, 0.0], **kw)
+    kernel, addrs = ivp._KERNELS[(P.oscillator, (P.osc_position,), False,
+                                  (types.float64,))]
+    assert addrs is None
+    np.testing.assert_array_equal(res.t, ref.t)
+    np.testing.assert_array_equal(res.y, ref.y)
+    np.testing.assert_array_equal(res.t_events[0], ref.t_events[0])
 
 
 # --- errors raised by fun or an event propagate ------------------------------

@@ -79,13 +79,9 @@ def _grow(ts, ys, Qs, store_q):
 
 
 @njit(inline="always")
-def _record(traj, t_new, y_new, Q, store_q):
-    # Append the point (t_new, y_new) and, if store_q, the segment Q that
-    # ends there to the trajectory traj = (ts, ys, Qs, m); returns it.
-    # (The recorder of integrate_dense and integrate_flat.)
-    ts, ys, Qs, m = traj
-    if m == ts.shape[0] - 1:
-        ts, ys, Qs = _grow(ts, ys, Qs, store_q)
+def _put(ts, ys, Qs, m, t_new, y_new, Q, store_q):
+    # Store the point m + 1, (t_new, y_new), and, if store_q, the segment Q
+    # that ends there (borrowed views of the trajectory with room for it).
     ts[m + 1] = t_new
     for i in range(y_new.shape[0]):
         ys[m + 1, i] = y_new[i]
@@ -93,13 +89,6 @@ def _record(traj, t_new, y_new, Q, store_q):
         for i in range(y_new.shape[0]):
             for k in range(4):
                 Qs[m, i, k] = Q[i, k]
-    return ts, ys, Qs, m + 1
-
-
-@njit(inline="always")
-def _skip_record(traj, t_new, y_new, Q, store_q):
-    # The recorder of integrate: stores nothing (traj is a placeholder).
-    return traj
 
 
 @njit(cache=True)
@@ -222,13 +211,13 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
 
     @njit(inline="always")
     def run(t0, t_bound, y0, args, rtol, atol, first_step, max_step,
-            max_steps, direction, terminal, n_sub, ws, traj, record,
+            max_steps, direction, terminal, n_sub, ws, traj, store,
             store_q):
         # The loop of accepted steps of integrate, integrate_dense and
-        # integrate_flat.  traj = (ts, ys, Qs, m) is the trajectory, which
-        # record (_record, or _skip_record for integrate) extends after each
-        # step; Qs is written only if store_q.  Returns (status, t, nfev,
-        # n_steps, traj).
+        # integrate_flat.  traj = (ts, ys, Qs, m) is the trajectory, grown by
+        # doubling and extended after each step if store (integrate passes
+        # placeholders and store False); Qs is written only if store_q.
+        # Returns (status, t, nfev, n_steps, traj).
         W.check_inputs(y0, rtol, atol, direction, terminal, n_sub,
                        count_events(args), ws)
         # Views without reference counts (see _borrow.py): the helpers below
@@ -246,6 +235,10 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         yd = ws.y_dense
         Q = ws.Q
         info_f = ws.info_f
+        # The trajectory: owned arrays (replaced when they grow) and borrowed
+        # views of them for the writes of every step.
+        ts, ys_out, Qs, m = traj
+        b_ts, b_ys, b_Qs = borrow(ts), borrow(ys_out), borrow(Qs)
         t = float(t0)
         info_f[W.INFO_H_LAST] = 0.0
         info_f[W.INFO_T_OLD] = t
@@ -253,7 +246,7 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
                                   first_step, max_step, ws)
         if code != 0 or t == t_bound:
             W.finish(ws, code, t, nfev, 0, 0, h_abs, -1)
-            return code, t, nfev, 0, traj
+            return code, t, nfev, 0, (ts, ys_out, Qs, m)
         sgn = 1.0 if t_bound > t else -1.0
         n_steps = 0
         n_rejected = 0
@@ -279,14 +272,19 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
                 t, t_new, h, y, y_new, K, Q, args, direction, terminal,
                 n_sub, ws)
             overflow = overflow or ovf
-            if store_q and not have_q:
-                dense_coefficients(K, Q)
-            if stopped:
-                if store_q:
-                    truncate_segment(t, h, t_stop, Q, Q)
-                traj = record(traj, t_stop, yd, Q, store_q)
-            else:
-                traj = record(traj, t_new, y_new, Q, store_q)
+            if store:
+                if m == b_ts.shape[0] - 1:
+                    ts, ys_out, Qs = _grow(ts, ys_out, Qs, store_q)
+                    b_ts, b_ys, b_Qs = borrow(ts), borrow(ys_out), borrow(Qs)
+                if store_q and not have_q:
+                    dense_coefficients(K, Q)
+                if stopped:
+                    if store_q:
+                        truncate_segment(t, h, t_stop, Q, Q)
+                    _put(b_ts, b_ys, b_Qs, m, t_stop, yd, Q, store_q)
+                else:
+                    _put(b_ts, b_ys, b_Qs, m, t_new, y_new, Q, store_q)
+                m += 1
             if stopped:
                 _copy(yd, y)
                 t = t_stop
@@ -301,17 +299,17 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         if overflow and status >= 0:
             status = EVENT_OVERFLOW
         W.finish(ws, status, t, nfev, n_steps, n_rejected, h_abs, event)
-        return status, t, nfev, n_steps, traj
+        return status, t, nfev, n_steps, (ts, ys_out, Qs, m)
 
     @njit
     def integrate(t0, t_bound, y0, args, rtol, atol, first_step, max_step,
                   max_steps, direction, terminal, n_sub, ws):
         # ws.info_f, ws.K and ws.y_ev stand in for the trajectory arrays
-        # (same types), which _skip_record never touches: nothing allocated.
+        # (same types), which store=False never touches: nothing allocated.
         status, t, nfev, n_steps, _ = run(
             t0, t_bound, y0, args, rtol, atol, first_step, max_step,
             max_steps, direction, terminal, n_sub, ws,
-            (ws.info_f, ws.K, ws.y_ev, 0), _skip_record, False)
+            (ws.info_f, ws.K, ws.y_ev, 0), False, False)
         return status, t, nfev, n_steps
 
     @njit(inline="always")
@@ -332,7 +330,7 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         traj = new_trajectory(float(t0), y0, True)
         status, t, nfev, n_steps, traj = run(
             t0, t_bound, y0, args, rtol, atol, first_step, max_step,
-            max_steps, direction, terminal, n_sub, ws, traj, _record, True)
+            max_steps, direction, terminal, n_sub, ws, traj, True, True)
         ts, ys, Qs, m = traj
         return status, t, nfev, n_steps, ts[:m + 1], ys[:m + 1], Qs[:m]
 
@@ -348,7 +346,7 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         traj = new_trajectory(t0, y0, dense)
         status, t, nfev, n_steps, traj = run(
             t0, t_bound, y0, args, rtol, atol, first_step, max_step,
-            max_steps, direction, terminal, n_sub, ws, traj, _record, dense)
+            max_steps, direction, terminal, n_sub, ws, traj, True, dense)
         ts, ys, Qs, m = traj
         ok, total, out = _pack(t0, t_bound, status, t, ts, ys, Qs, m, dense,
                                ws.y, ws.ev_count, ws.t_ev, ws.y_ev,

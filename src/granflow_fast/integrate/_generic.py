@@ -27,11 +27,12 @@ from ._solver import RHS_SHAPE_ERROR
 STATE = types.Array(types.float64, 1, "C")
 
 
-def rhs_signature(arg_types, inplace):
-    """The numba signature a ``fun`` is compiled for and called with."""
-    if inplace:
-        return types.none(types.float64, STATE, STATE, *arg_types)
-    return STATE(types.float64, STATE, *arg_types)
+def rhs_signature(arg_types):
+    """The numba signature of the adapter around ``fun`` that the kernel
+    calls: ``adapter(t, y, dydt, args)``, ``args`` the tuple of ``fun``'s
+    extra arguments."""
+    return types.none(types.float64, STATE, STATE,
+                      types.BaseTuple.from_types(tuple(arg_types)))
 
 
 def event_signature(arg_types):
@@ -42,10 +43,9 @@ def event_signature(arg_types):
 #: Whether this path works with the installed numba.
 AVAILABLE = first_class.AVAILABLE
 
-_inplace_fun = first_class.addresses_intrinsic(
-    lambda a: rhs_signature(a, True))
-_returning_fun = first_class.addresses_intrinsic(
-    lambda a: rhs_signature(a, False))
+_rhs_fun = first_class.addresses_intrinsic(
+    lambda a: types.none(types.float64, STATE, STATE,
+                         types.BaseTuple.from_types(a)))
 _event_fun = first_class.addresses_intrinsic(event_signature)
 
 # args of the kernels here: (addrs, user_args), addrs an int64 array of shape
@@ -53,21 +53,10 @@ _event_fun = first_class.addresses_intrinsic(event_signature)
 
 
 @njit(inline="always")
-def _rhs_inplace(t, y, out, args):
+def _rhs(t, y, out, args):
     addrs, user_args = args
-    fun = _inplace_fun(addrs[0, 0], addrs[0, 1], user_args)
-    fun(t, y, out, *user_args)
-
-
-@njit(inline="always")
-def _rhs_returning(t, y, out, args):
-    addrs, user_args = args
-    fun = _returning_fun(addrs[0, 0], addrs[0, 1], user_args)
-    value = fun(t, y, *user_args)
-    if value.shape[0] != out.shape[0]:
-        raise ValueError(RHS_SHAPE_ERROR)
-    for i in range(out.shape[0]):
-        out[i] = value[i]
+    fun = _rhs_fun(addrs[0, 0], addrs[0, 1], user_args)
+    fun(t, y, out, user_args)
 
 
 @njit(inline="always")
@@ -87,11 +76,9 @@ def _eval_all(t, y, args, out, k):
     for e in range(_count_events(args)):
         out[e] = _eval_one(e, t, y, args)
 
-_INPLACE = build_kernels(_rhs_inplace, _eval_all, _eval_one, _count_events)
-_RETURNING = build_kernels(_rhs_returning, _eval_all, _eval_one,
-                           _count_events)
+
+_INPLACE = build_kernels(_rhs, _eval_all, _eval_one, _count_events)
 _flat_inplace = _INPLACE.integrate_flat
-_flat_returning = _RETURNING.integrate_flat
 
 
 @njit
@@ -103,38 +90,66 @@ def flat_inplace(t0, t_bound, y0, args, first_step, max_step, max_steps,
                          max_steps, n_sub, dense, fbuf, ibuf, ev_capacity)
 
 
-@njit
-def flat_returning(t0, t_bound, y0, args, first_step, max_step, max_steps,
-                   n_sub, dense, fbuf, ibuf, ev_capacity):
-    """As :func:`flat_inplace`, for a ``fun`` with scipy's signature."""
-    return _flat_returning(t0, t_bound, y0, args, first_step, max_step,
-                           max_steps, n_sub, dense, fbuf, ibuf, ev_capacity)
-
-
-# numba's cache for these two would be invalidated by edits of this file only;
-# the key of _closure_cache has the stamps of every file of the integrator.
+# numba's cache for it would be invalidated by edits of this file only; the
+# key of _closure_cache has the stamps of every file of the integrator.
 _KEY = _closure_cache.own_key("generic", __file__)
 if _KEY is not None:
-    _closure_cache.enable((flat_inplace, flat_returning), _KEY)
+    _closure_cache.enable((flat_inplace,), _KEY)
+
+# fun is called through a small adapter compiled around it, which takes fun's
+# extra arguments as one tuple (so that one kernel serves both conventions,
+# and a fun with *args, too) and writes dy/dt in place: an array returned
+# through a first-class call cost ~27 ns more per evaluation than the same
+# fun called directly, and in the adapter numba compiles fun in.
+_ADAPTERS = {}
+
+
+def _adapter(fun, inplace):
+    adapter = _ADAPTERS.get((fun, inplace))
+    if adapter is None:
+        adapter = _ADAPTERS[fun, inplace] = _make_adapter(fun, inplace)
+        key = _closure_cache.solver_key(fun, (), inplace, __file__)
+        if key is not None:   # cached on disk with fun (cache=True funs)
+            _closure_cache.enable((adapter,), key)
+    return adapter
+
+
+def _make_adapter(fun, inplace):
+    if inplace:
+        @njit
+        def adapter(t, y, out, args):
+            fun(t, y, out, *args)
+    else:
+        @njit
+        def adapter(t, y, out, args):
+            value = fun(t, y, *args)
+            # numba does no bounds checking: a result of the wrong length
+            # would be read out of bounds.
+            if len(value) != out.shape[0]:
+                raise ValueError(RHS_SHAPE_ERROR)
+            for i in range(out.shape[0]):
+                out[i] = value[i]
+    return adapter
 
 
 def addresses(fun, events, arg_types, inplace):
     """The ``addrs`` array for ``fun`` and ``events`` at these argument types.
 
-    Compiles ``fun`` and each event for the signature the kernels call them
-    with (or loads them from numba's cache).  Returns None if this path
-    cannot be used: numba's internals are not the expected ones, or a
-    function does not compile to that signature (e.g. ``fun`` returns a
-    tuple, an event returns an array); the caller then uses
-    :func:`make_solver`, which accepts those.  The compiled code lives as
-    long as the dispatchers: the caller keeps them.
+    Compiles ``fun`` (in its adapter) and each event
+    for the signature the kernel calls them with (or loads them from numba's
+    cache).  Returns None if this path cannot be used: numba's internals are
+    not the expected ones, or a function does not compile to that signature;
+    the caller then uses :func:`make_solver`.  The compiled code lives as
+    long as the dispatchers: the caller keeps them (the adapters are kept
+    here).
     """
     if not AVAILABLE:
         return None
-    sigs = [rhs_signature(arg_types, inplace)]
+    sigs = [rhs_signature(arg_types)]
     sigs += [event_signature(arg_types)] * len(events)
     addrs = np.zeros((1 + len(events), 2), dtype=np.int64)
     try:
+        fun = _adapter(fun, inplace)
         for row, (disp, sig) in enumerate(zip((fun,) + tuple(events), sigs)):
             c_addr, jit_addr = first_class.addresses_of(disp, sig)
             if not (c_addr > 0 and jit_addr > 0):

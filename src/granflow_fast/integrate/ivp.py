@@ -390,8 +390,7 @@ def _kernel_for(prep, t0, y0, args):
     if found is None:
         addrs = _generic.addresses(fun, events, arg_types, inplace)
         if addrs is not None:
-            kernel = (_generic.flat_inplace if inplace
-                      else _generic.flat_returning)
+            kernel = _generic.flat_inplace
         else:
             kernel = _solver_for(fun, events, inplace).integrate_flat
         found = _KERNELS[key] = (kernel, addrs)
