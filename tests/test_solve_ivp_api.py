@@ -1,6 +1,5 @@
 """solve_ivp's interface: validation, failure statuses, result object."""
 
-import time
 import warnings
 
 import numpy as np
@@ -23,11 +22,11 @@ def gauss(**kwargs):
 
 def test_nan_rhs_stops_with_non_finite():
     # NaN beyond t = 0.5: the steps approach 0.5, then the status says why
-    # they stopped.
+    # they stopped -- at no more cost than scipy's RK45, which rejects its way
+    # to the same point (the time: bench/bench_failures.py).
     res = solve_ivp(P.nan_beyond, (0.0, 1.0), [1.0], args=(0.5,))
-    start = time.perf_counter()
-    res = solve_ivp(P.nan_beyond, (0.0, 1.0), [1.0], args=(0.5,))
-    assert time.perf_counter() - start < 1.0
+    ref = scipy_solve_ivp(P.nan_beyond.py_func, (0.0, 1.0), [1.0], args=(0.5,))
+    assert ref.status == -1 and res.nfev <= ref.nfev
     assert res.code == _status.NON_FINITE == -3
     assert res.status == -1 and not res.success
     assert "non-finite" in res.message and res.message == MESSAGES[-3]
@@ -114,13 +113,12 @@ def test_rtol_floor_warns_like_scipy():
 
 
 def test_kernel_is_memoised():
+    # the same compiled kernel serves the next call (its cost: bench/bench_failures.py)
     gauss()
     key = [k for k in ivp._KERNELS if k[0] is P.gauss and k[1] == () and not k[2]]
     assert len(key) == 1
     found = ivp._KERNELS[key[0]]
-    start = time.perf_counter()
-    gauss()
-    assert time.perf_counter() - start < 0.5
+    gauss(t_span=(0.0, 2.0), y0=[3.0, 4.0])
     assert ivp._KERNELS[key[0]] is found
 
 
@@ -131,7 +129,7 @@ def does_not_compile(t, y):
     return y + "one"
 
 
-@njit
+@njit(cache=True)  # and so the solver around it: warm runs skip its compilation
 def wrong_shape(t, y):
     return np.zeros(y.shape[0] + 1)
 
@@ -210,6 +208,7 @@ def test_fun_must_be_njit():
         solve_ivp(python_function, (0.0, 1.0), [1.0])
 
 
+@pytest.mark.slow  # a failed compilation of the solver costs ~10 s in every process
 def test_fun_that_does_not_compile():
     with pytest.raises(TypeError, match="fun could not be compiled"):
         solve_ivp(does_not_compile, (0.0, 1.0), [1.0])
@@ -220,6 +219,7 @@ def test_fun_with_wrong_output_shape():
         solve_ivp(wrong_shape, (0.0, 1.0), [1.0, 2.0])
 
 
+@pytest.mark.slow  # a failed compilation of the solver costs ~10 s in every process
 def test_bad_events():
     with pytest.raises(TypeError, match="event"):
         gauss(events=[lambda t, y: y[0]])

@@ -73,9 +73,12 @@ def _digits(accuracy):
     return max(3, min(15, int(math.floor(-math.log10(accuracy))) + 1))
 
 
-#: Claimed relative accuracy per unit rtol (the tests bound the errors by these multiples:
-#: tests/test_constant_friction.py, test_bagnold.py, test_matching_vs_quadrature.py).
-ACCURACY_PER_RTOL = {"deadzone": 50.0, "no-slip": 100.0, "rough": 10.0}
+#: Claimed relative accuracy per unit rtol, printed with the values and as ``rel_accuracy``
+#: in the JSON.  Tested against the independent references: dead zone and no-slip in
+#: tests/test_printed_accuracy.py (the CLI's own output, at the default rtol and three
+#: others); the rough wall's is api.ROUGH_ACCURACY_PER_RTOL (tests/test_matching_vs_quadrature.py,
+#: the defaults and two other tolerances).
+ACCURACY_PER_RTOL = {"deadzone": 50.0, "no-slip": 100.0}
 
 
 # ------------------------------------------------------------------ deadzone
@@ -180,7 +183,8 @@ def _cmd_solve(ns):
                     rtol=ns.rtol), ns.plot)
         except OSError as exc:
             return _fail(f"cannot write {ns.plot}: {exc}")
-    acc = ACCURACY_PER_RTOL[r.wall] * r.rtol
+    per_rtol = api.ROUGH_ACCURACY_PER_RTOL if r.wall == "rough" else ACCURACY_PER_RTOL[r.wall]
+    acc = per_rtol * r.rtol
     spec = f".{_digits(acc)}g"
     lines = [f"granular channel flow, theta = {r.theta_deg:g} deg, wall = {r.wall}, law = {law!r}",
              f"status: {r.status}"]

@@ -34,19 +34,67 @@ from ._validate import check_number
 KIND_JOP = 0.0
 KIND_LINEAR = 1.0
 
-#: Below this value of u = sqrt(Y) the Jop integral is summed as a series: the
-#: closed form loses ~5 eps / u**4 to cancellation (1.4e-13 relative at u = 0.3).
-JOP_SERIES_U = 0.5
-#: Relative truncation of the series.
-SERIES_RTOL = 1e-17
+#: Below this value of u = sqrt(Y) the Jop integral is not taken from its closed form,
+#: which loses ~5 eps / u**4 to cancellation (1e-13 relative at u = 0.6, 3e-15 at u = 1).
+JOP_SERIES_U = 1.0
+#: There ``Gn/u²`` and ``u² Gn'/u³`` are Chebyshev expansions on two pieces, ``[0, 1/2]``
+#: and ``[1/2, 1]``, each in its own ``x in [-1, 1]``.  Both functions are analytic for
+#: ``|u| < 1`` (power series ``Σ (-1)^n (n+1) u^n / (n+5)`` and
+#: ``Σ (-1)^n (n+1)(n+2) u^n / (n+5)``) and at ``u = 1``; the nearest singularity,
+#: ``u = -1``, is 5 and 7 half-lengths from the pieces, so the coefficients fall like
+#: ``9.9^-k`` and ``13.9^-k``: ``JOP_CHEB_DEG + 1`` terms per piece, both sums in one
+#: Clenshaw recurrence.
+JOP_CHEB_DEG = 17
 
-# ---------------------------------------------------------------------------
-# Built-in laws: p = [kind, ...]
-#   Jop (Eq. 31):   p = [0, mu_s, mu_2, I0]      mu(I) = mu_s + (mu_2 - mu_s) / (I0 / I + 1)
-#   linear:         p = [1, mu_s, b,    I_ref]   mu(I) = mu_s + b I
-# The reduced depth uses I = I_ref / sqrt(Y) with I_ref = I0 for the Jop law, so
-# that mu(Y) = mu_s + (mu_2 - mu_s) / (sqrt(Y) + 1) exactly as Eq. 31 prints it.
-# ---------------------------------------------------------------------------
+
+def _jop_cheb_samples(u, derivative):
+    """``Gn/u²`` or ``u² Gn'/u³`` at ``u`` (numpy; only builds the coefficients): the power
+    series for ``u <= 1/2`` (0.5^90 < 1e-27), otherwise a 40-node Gauss rule for G, accurate
+    to rounding since the integrand's pole at ``t = -1`` is far from ``[0, u]``."""
+    u = np.asarray(u, dtype=float)
+    if np.all(u <= 0.5):
+        n = np.arange(90, dtype=float)
+        c = (-1.0) ** n * (n + 1.0) / (n + 5.0) * ((n + 2.0) if derivative else 1.0)
+        out = np.zeros_like(u)
+        for cn in c[::-1]:
+            out = out * u + cn
+        return out
+    t, wt = np.polynomial.legendre.leggauss(40)
+    tau = 0.5 * (t[None, :] + 1.0) * u[:, None]
+    G = 0.5 * u * np.sum(wt * tau**4 / (1.0 + tau) ** 2, axis=1)
+    Gn = G / u**3
+    if not derivative:
+        return Gn / u**2
+    # u² Gn' = u³/(1+u)² - 3 u Gn
+    return (u**3 / (1.0 + u) ** 2 - 3.0 * u * Gn) / u**3
+
+
+def _jop_cheb(derivative):
+    return np.array([np.polynomial.chebyshev.chebinterpolate(
+        lambda x, k=k: _jop_cheb_samples((x + 2 * k + 1) / 4.0, derivative), JOP_CHEB_DEG)
+        for k in range(2)])
+
+
+JOP_CHEB_G = _jop_cheb(False)
+JOP_CHEB_DG = _jop_cheb(True)
+
+
+@njit(cache=True, error_model="numpy")
+def _jop_cheb_eval(u):
+    """``(Gn/u², u² Gn'/u³)`` for ``0 <= u < 1`` (two Clenshaw sums in one loop)."""
+    k = 0 if u < 0.5 else 1
+    x = 4.0 * u - (2 * k + 1)
+    cg = JOP_CHEB_G[k]
+    cd = JOP_CHEB_DG[k]
+    b1 = 0.0
+    b2 = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    x2 = 2.0 * x
+    for j in range(JOP_CHEB_DEG, 0, -1):
+        b1, b2 = x2 * b1 - b2 + cg[j], b1
+        d1, d2 = x2 * d1 - d2 + cd[j], d1
+    return x * b1 - b2 + cg[0], x * d1 - d2 + cd[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -54,28 +102,51 @@ def jop_Gn(u):
     """``G(u) / u³`` with ``G(u) = ∫_0^u t⁴ / (1 + t)² dt``, without cancellation or overflow.
 
     Closed form ``1/3 - r + 3r² + r²/(1+u) - 4 r³ log(1+u)`` (``r = 1/u``) for
-    ``u >= JOP_SERIES_U`` (``1/3`` at ``u = inf``); below, the series
-    ``u² Σ (-1)^n (n+1) u^n / (n+5)``.
+    ``u >= JOP_SERIES_U`` (``1/3`` at ``u = inf``); below, ``u² Σ (-1)^n (n+1) u^n / (n+5)``
+    (as a Chebyshev expansion, ``JOP_CHEB_G``).
     """
     if u >= JOP_SERIES_U:
         if math.isinf(u):
             return 1.0 / 3.0
         r = 1.0 / u
         return 1.0 / 3.0 - r + 3.0 * r * r + r * r / (1.0 + u) - 4.0 * r * r * r * math.log1p(u)
-    total = 0.0
-    power = 1.0
-    n = 0
-    while True:
-        term = (n + 1) * power / (n + 5)
-        if n % 2 == 0:
-            total += term
-        else:
-            total -= term
-        if term <= SERIES_RTOL * total or n > 400:
-            break
-        power *= u
-        n += 1
-    return u * u * total
+    return u * u * _jop_cheb_eval(u)[0]
+
+
+@njit(cache=True, error_model="numpy")
+def jop_u2_dGn(u):
+    """``u² dGn/du`` (see :func:`jop_Gn`), without cancellation: 1 at ``u = inf``.
+
+    For ``u >= JOP_SERIES_U`` the derivative of the closed form in ``r = 1/u``
+    (``u² dGn/du = -dGn/dr``): ``1 - 6r - (3r² + 2r³)/(1+r)² + 12 r² log(1+u) - 4r²/(1+r)``;
+    below, ``u³ Σ (-1)^n (n+1)(n+2) u^n / (n+5)`` (Chebyshev, ``JOP_CHEB_DG``).
+    """
+    if u >= JOP_SERIES_U:
+        if math.isinf(u):
+            return 1.0
+        r = 1.0 / u
+        r2 = r * r
+        return (1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r2 * r) / ((1.0 + r) * (1.0 + r))
+                + 12.0 * r2 * math.log1p(u) - 4.0 * r2 / (1.0 + r))
+    return u * u * u * _jop_cheb_eval(u)[1]
+
+
+@njit(cache=True, error_model="numpy")
+def jop_Gn_u2_dGn(u):
+    """``(jop_Gn(u), jop_u2_dGn(u))`` together (one logarithm or one pair of expansions)."""
+    if u >= JOP_SERIES_U:
+        if math.isinf(u):
+            return 1.0 / 3.0, 1.0
+        r = 1.0 / u
+        r2 = r * r
+        L = math.log1p(u)
+        Gn = 1.0 / 3.0 - r + 3.0 * r2 + r2 / (1.0 + u) - 4.0 * r2 * r * L
+        dG = (1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r2 * r) / ((1.0 + r) * (1.0 + r))
+              + 12.0 * r2 * L - 4.0 * r2 / (1.0 + r))
+        return Gn, dG
+    g, dg = _jop_cheb_eval(u)
+    u2 = u * u
+    return u2 * g, u2 * u * dg
 
 
 @njit(cache=True, error_model="numpy")
@@ -104,6 +175,67 @@ def builtin_dmu_I(I, p):
     if p[0] == KIND_JOP:
         return (p[2] - p[1]) * p[3] / ((p[3] + I) * (p[3] + I))
     return p[2]
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_d2mu_I(I, p):
+    """d²μ/dI² of a built-in law."""
+    if p[0] == KIND_JOP:
+        s = p[3] + I
+        return -2.0 * (p[2] - p[1]) * p[3] / (s * s * s)
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_dJn_I(I, p):
+    """``dJn/dI`` of a built-in law, in closed form (finite at ``I = 0``: ``-I_ref μ''(0)/2``)."""
+    if p[0] == KIND_JOP:
+        u = math.inf if I == 0.0 else p[3] / I
+        return (p[2] - p[1]) * jop_u2_dGn(u) / p[3]
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_Jn_dJn_I(I, p):
+    """``(Jn(I), dJn/dI)`` of a built-in law together."""
+    if p[0] == KIND_JOP:
+        u = math.inf if I == 0.0 else p[3] / I
+        Gn, dG = jop_Gn_u2_dGn(u)
+        return -(p[2] - p[1]) * Gn, (p[2] - p[1]) * dG / p[3]
+    return -p[2] * p[3] / 3.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def builtin_law_all(I, p):
+    """``(μ, μ', μ'', Jn, Jn')`` at I for a built-in law, sharing the divisions (three and
+    a logarithm for the Jop law: this is the inner loop of the rough-wall traces)."""
+    if p[0] == KIND_JOP:
+        a = p[3]
+        dm = p[2] - p[1]
+        s = 1.0 / (a + I)
+        mu = p[1] + dm * I * s
+        d1 = dm * a * s * s
+        d2 = -2.0 * d1 * s
+        if I == 0.0:
+            return mu, d1, d2, -dm / 3.0, dm / a
+        r = I / a
+        if r <= 1.0:
+            # u = a/I >= 1: the closed form in r = 1/u, with 1/(1+r) = a s and
+            # log(1+u) = -log(I s)
+            q = a * s
+            L = -math.log(I * s)
+            r2 = r * r
+            r3 = r2 * r
+            Gn = 1.0 / 3.0 - r + 3.0 * r2 + r3 * q - 4.0 * r3 * L
+            dG = 1.0 - 6.0 * r - (3.0 * r2 + 2.0 * r3) * q * q + 12.0 * r2 * L - 4.0 * r2 * q
+        else:
+            u = a / I
+            g, dg = _jop_cheb_eval(u)
+            u2 = u * u
+            Gn = u2 * g
+            dG = u2 * u * dg
+        return mu, d1, d2, -dm * Gn, dm * dG / a
+    return p[1] + p[2] * I, p[2], 0.0, -p[2] * p[3] / 3.0, 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -342,6 +474,10 @@ class CustomLaw(Law):
         Scaling constant ``I_o`` (Sect. 4.1).
     mu_inf : float, optional
         ``μ(I -> ∞)``; by default ``mu(1e300, params)``.  May be ``inf``.
+    d2mu_dI2 : numba.njit function ``d2mu_dI2(I, params) -> float``, optional
+        ``d²μ/dI²``.  Needed for the rough wall: the wall-tangency shooting uses the
+        sensitivities of the iso-velocity lines (variational equations), whose Jacobian
+        contains it.
 
     Notes
     -----
@@ -351,13 +487,13 @@ class CustomLaw(Law):
     calls a function object supplied at run time).
     """
 
-    def __init__(self, mu, dmu_dI, params=(), I_ref=1.0, mu_inf=None):
-        if not isinstance(mu, numba.core.registry.CPUDispatcher) or not isinstance(
-            dmu_dI, numba.core.registry.CPUDispatcher
-        ):
-            raise TypeError("mu and dmu_dI must be numba.njit functions f(I, params)")
+    def __init__(self, mu, dmu_dI, params=(), I_ref=1.0, mu_inf=None, d2mu_dI2=None):
+        funcs = (mu, dmu_dI) + (() if d2mu_dI2 is None else (d2mu_dI2,))
+        if not all(isinstance(f, numba.core.registry.CPUDispatcher) for f in funcs):
+            raise TypeError("mu, dmu_dI and d2mu_dI2 must be numba.njit functions f(I, params)")
         self.mu = mu
         self.dmu_dI = dmu_dI
+        self.d2mu_dI2 = d2mu_dI2
         self.params = np.ascontiguousarray(params, dtype=float).ravel()
         if not np.all(np.isfinite(self.params)):
             raise ValueError("params must be finite")
@@ -366,6 +502,8 @@ class CustomLaw(Law):
             mu0 = float(mu(0.0, self.params))
             d1 = float(dmu_dI(1.0, self.params))
             mu_big = float(mu(1e300, self.params)) if mu_inf is None else float(mu_inf)
+            if d2mu_dI2 is not None:
+                float(d2mu_dI2(1.0, self.params))
         except Exception as exc:  # numba typing errors and the like
             raise TypeError(f"the law functions cannot be called as f(I, params): {exc}") from exc
         if not math.isfinite(mu0) or not d1 > 0.0:
