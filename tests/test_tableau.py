@@ -131,6 +131,9 @@ def test_dense_output_matrix():
     np.testing.assert_allclose(P.sum(axis=1), b, rtol=0, atol=1e-15)
     # dy/dsigma at sigma = 0 is h * f(t_old): only the first stage.
     np.testing.assert_array_equal(P[:, 0], np.eye(7)[0])
+    # Stage 1 is not in the interpolant (b[1] = 0): _dense.dense_coefficients
+    # leaves out row 1 and column 0 below row 0.
+    np.testing.assert_array_equal(P[1], 0.0)
     # Continuous weights b(sigma) satisfy the order conditions up to order 4:
     # b(sigma) . Phi(tau) = sigma**|tau| / gamma(tau).
     a = full_a()

@@ -25,20 +25,40 @@ References
 
 from numba import njit
 
-from ._workspace import N_STAGES_FSAL
 from .tableau import P
+
+# The entries of P that are not structurally zero, as named constants (numba
+# folds module-level floats into the code).  Row 1 of P is zero (stage 1 is
+# not in the interpolant) and so is column 0 below row 0: Q[:, 0] = K[0].
+# Dropping these terms is exact for an accepted step, whose stages are all
+# finite (a non-finite stage makes the error norm NaN: rejected).
+P01, P02, P03 = (float(p) for p in P[0, 1:])
+P21, P22, P23 = (float(p) for p in P[2, 1:])
+P31, P32, P33 = (float(p) for p in P[3, 1:])
+P41, P42, P43 = (float(p) for p in P[4, 1:])
+P51, P52, P53 = (float(p) for p in P[5, 1:])
+P61, P62, P63 = (float(p) for p in P[6, 1:])
 
 
 @njit(cache=True)
 def dense_coefficients(K, Q):
-    """``Q = K.T @ P`` (shape (n, 4)) from the stages ``K`` (7, n), without
-    a temporary."""
+    """``Q = K.T @ P`` (shape (n, 4)) from the stages ``K`` (7, n) of an
+    accepted step, without a temporary.  The sums are written out (a loop
+    over the tableau took ~4x as long, measured), in the order j = 0 .. 6."""
     for i in range(K.shape[1]):
-        for k in range(4):
-            acc = 0.0
-            for j in range(N_STAGES_FSAL):
-                acc += K[j, i] * P[j, k]
-            Q[i, k] = acc
+        k0 = K[0, i]
+        k2 = K[2, i]
+        k3 = K[3, i]
+        k4 = K[4, i]
+        k5 = K[5, i]
+        k6 = K[6, i]
+        Q[i, 0] = k0
+        Q[i, 1] = (k0 * P01 + k2 * P21 + k3 * P31 + k4 * P41 + k5 * P51
+                   + k6 * P61)
+        Q[i, 2] = (k0 * P02 + k2 * P22 + k3 * P32 + k4 * P42 + k5 * P52
+                   + k6 * P62)
+        Q[i, 3] = (k0 * P03 + k2 * P23 + k3 * P33 + k4 * P43 + k5 * P53
+                   + k6 * P63)
 
 
 @njit(inline="always")

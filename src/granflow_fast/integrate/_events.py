@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from .._numerics.roots import brent_step
-from ._dense import dense_coefficients, dense_eval
+from ._dense import dense_coefficients, dense_eval, dense_eval_at
 
 # Event roots are located to |dt| <= ROOT_TOL_EPS * eps * max(|t|, |h|), a few
 # ulps, like scipy's brentq(xtol=4*EPS, rtol=4*EPS).
@@ -207,8 +207,10 @@ def make_event_kernels(eval_all, eval_one, count_events):
                 if not have_q:
                     dense_coefficients(K, Q)
                     have_q = True
-                t_r = t + (j / n_sub) * h
-                dense_eval(t_r, t, h, y, Q, yd)
+                sigma = j / n_sub
+                t_r = t + sigma * h
+                # At sigma itself, not (t_r - t)/h: one division less.
+                dense_eval_at(sigma, h, y, Q, yd)
                 eval_all(t_r, yd, args, g_r, 0)
             crossing = False
             for k in range(n_ev):
