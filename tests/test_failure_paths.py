@@ -29,7 +29,7 @@ import granflow_fast as gf
 from granflow_fast import api, cli
 from granflow_fast.physics import characteristics as ch
 from granflow_fast.physics import sweep as ks
-from granflow_fast.physics._native import NativeFunction
+from granflow_fast.physics._native import CALLEE_RAISED, NativeFunction
 
 sw = importlib.import_module("granflow_fast.sweep")
 
@@ -128,6 +128,24 @@ def test_sweep_arc_shorter_than_chord(monkeypatch):
     r = gf.sweep([THETA, 25.0], wall="both", progress=False)
     assert _sweep_failed_rows(r) == [sw.KERNEL_MESSAGES[ks.INVARIANT_VIOLATED]] * 4
     assert np.all(r["kernel_status"] == ks.INVARIANT_VIOLATED)
+
+
+@njit(cache=True)
+def _raising_rough(tan_theta, p, rtol, rtol_in, dense, cfg):
+    # a stand-in for the rough-wall kernel that raises (numba supports raise): called by
+    # address, its exception must become a failed row, not a zero-filled success
+    if tan_theta > 0.0:
+        raise ValueError("rough kernel failed")
+    e = np.empty(0, dtype=np.int64)
+    return np.int64(0), np.empty(0), e, e, np.empty((0, 0))
+
+
+def test_sweep_row_of_a_raising_kernel_is_failed(monkeypatch):
+    stand_in = NativeFunction(_raising_rough, ks.SOLVE_ROUGH.argtypes, ks.SOLVE_ROUGH.restype)
+    monkeypatch.setattr(ks, "SOLVE_ROUGH", stand_in)
+    r = gf.sweep([THETA, 25.0], wall="rough", progress=False)
+    assert _sweep_failed_rows(r) == [sw.KERNEL_MESSAGES[CALLEE_RAISED]] * 2
+    assert np.all(r["kernel_status"] == CALLEE_RAISED)
 
 
 @pytest.mark.parametrize("wall", ["no-slip", "rough"])

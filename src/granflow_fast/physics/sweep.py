@@ -24,7 +24,7 @@ from numba import njit, prange, types
 from ..rheology import builtin_mu_surface
 from . import characteristics as ch
 from . import matching as mz
-from ._native import NativeFunction, fetch_add
+from ._native import CALLEE_RAISED, NativeFunction, fetch_add
 from .scalars import noslip_scalars, rough_scalars
 
 # Status of a point (the public table is granflow_fast.sweep.STATUS)
@@ -134,6 +134,10 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, rough, a, d,
         return
     st, sc, cn, steps, prof = _call_rough(
         addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False, cfg))
+    if st == CALLEE_RAISED:  # the callee raised: its arrays are empty (see _native)
+        io[I_STATUS] = ST_FAILED
+        io[I_KSTATUS] = st
+        return
     io[I_NOUTER] = steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]
     io[I_NFEV] = cn[mz.C_NFEV]
     io[I_NSHOOT] = cn[mz.C_SHOOT]
