@@ -12,49 +12,19 @@ by (accepted steps for the integrator rows, 1 otherwise), and the counts.
 import json
 import math
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, sys.argv[1])
 sys.path.insert(1, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from numba import njit  # noqa: E402
 
 import _common as C  # noqa: E402
 import _problems as P  # noqa: E402
+from _njit import make_solve_loop, njit_unit  # noqa: E402
 
 #: Each timed call lasts about this long (a loop of many solves).
 CALL_SECONDS = 0.02
-
-
-def make_solve_loop(integrate):
-    @njit
-    def solve_loop(nrep, t_bound, y0, args, rtol, atol, direction, terminal, n_sub, ws):
-        steps = 0
-        acc = 0.0
-        for _ in range(nrep):
-            st, t, nf, ns = integrate(0.0, t_bound, y0, args, rtol, atol, 0.0, np.inf,
-                                      10_000_000, direction, terminal, n_sub, ws)
-            steps += ns
-            acc += ws.y[0] + st
-        return steps, acc
-    return solve_loop
-
-
-def unit(fn, *args):
-    """A zero-argument call of fn(nrep, *args) lasting ~CALL_SECONDS, and nrep."""
-    fn(1, *args)
-    nrep = 1
-    while True:
-        t = time.perf_counter()
-        fn(nrep, *args)
-        el = time.perf_counter() - t
-        if el > 0.2 * CALL_SECONDS:
-            break
-        nrep *= 4
-    nrep = max(1, int(nrep * CALL_SECONDS / el))
-    return (lambda: fn(nrep, *args)), nrep
 
 
 def integrator_units():
@@ -81,8 +51,9 @@ def integrator_units():
         atol = np.full(n, 1e-3 * rtol)
         direction = np.array([1.0]) if events else none_d
         terminal = np.array([1], dtype=np.int64) if events else none_t
-        steps, _ = loop(1, t_bound, y0, args, rtol, atol, direction, terminal, n_sub, ws)
-        call, nrep = unit(loop, t_bound, y0, args, rtol, atol, direction, terminal, n_sub, ws)
+        steps, _, _ = loop(1, t_bound, y0, args, rtol, atol, direction, terminal, n_sub, ws)
+        call, nrep = njit_unit(loop, t_bound, y0, args, rtol, atol, direction, terminal,
+                               n_sub, ws, seconds=CALL_SECONDS)
         units[f"make_solver integrate per step: {name}, rtol {rtol:.0e}"] = (call, nrep * steps)
     return units
 

@@ -88,19 +88,24 @@ def arenstorf_rhs(t, y, mu):
     ])
 
 
-@njit(cache=True)
-def arenstorf_rhs_inplace(t, y, dydt, mu):
+@njit(inline="always")
+def arenstorf_f(y0, y1, y2, y3, mu):
+    """The formulas of arenstorf_rhs on the four components, for the compiled forms
+    (in place, the cfuncs of the peers, the scalar floor of ``_floor.py``)."""
     mu1 = 1.0 - mu
-    a = y[0] + mu
-    b = y[0] - mu1
-    r1 = a * a + y[1] * y[1]
-    r2 = b * b + y[1] * y[1]
+    a = y0 + mu
+    b = y0 - mu1
+    r1 = a * a + y1 * y1
+    r2 = b * b + y1 * y1
     d1 = r1 * math.sqrt(r1)
     d2 = r2 * math.sqrt(r2)
-    dydt[0] = y[2]
-    dydt[1] = y[3]
-    dydt[2] = y[0] + 2.0 * y[3] - mu1 * a / d1 - mu * b / d2
-    dydt[3] = y[1] - 2.0 * y[2] - mu1 * y[1] / d1 - mu * y[1] / d2
+    return (y2, y3, y0 + 2.0 * y3 - mu1 * a / d1 - mu * b / d2,
+            y1 - 2.0 * y2 - mu1 * y1 / d1 - mu * y1 / d2)
+
+
+@njit(cache=True)
+def arenstorf_rhs_inplace(t, y, dydt, mu):
+    dydt[0], dydt[1], dydt[2], dydt[3] = arenstorf_f(y[0], y[1], y[2], y[3], mu)
 
 # (c) ----------------------------------------------------------------------
 # Pendulum, y = (angle, angular velocity): the 2-D problem of the per-step cost

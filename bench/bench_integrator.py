@@ -45,15 +45,15 @@ Run: ``PYTHONPATH=src python bench/bench_integrator.py``.  Writes
 from __future__ import annotations
 
 import json
-import math
-import time
 
 import numpy as np
 import scipy.integrate
 from numba import njit
 
 import _common as C
+import _floor as F
 import _problems as P
+from _njit import make_solve_loop, njit_unit
 
 RTOLS = [10.0 ** -k for k in range(3, 13)]
 #: atol = ATOL_FACTOR * rtol for every method and component.
@@ -175,22 +175,6 @@ def part_api(solve_ivp_fast):
 
 # ----------------------------------------------------------------------------- part 2
 
-def make_solve_loop(integrate):
-    @njit
-    def solve_loop(nrep, t_bound, y0, args, rtol, atol, direction, terminal, n_sub, ws):
-        steps = 0
-        nfev = 0
-        acc = 0.0
-        for _ in range(nrep):
-            st, t, nf, ns = integrate(0.0, t_bound, y0, args, rtol, atol, 0.0, np.inf,
-                                      10_000_000, direction, terminal, n_sub, ws)
-            steps += ns
-            nfev += nf
-            acc += ws.y[0] + st
-        return steps, nfev, acc
-    return solve_loop
-
-
 def make_rhs_loop(rhs):
     @njit
     def rhs_chain(nrep, t, y0, args):
@@ -226,18 +210,7 @@ def make_rhs_loop(rhs):
 
 
 def _njit_unit(fn, *args):
-    """A zero-argument call of ``fn(nrep, *args)`` lasting ~NJIT_CALL_SECONDS, and nrep."""
-    fn(1, *args)
-    nrep = 1
-    while True:
-        t = time.perf_counter()
-        fn(nrep, *args)
-        el = time.perf_counter() - t
-        if el > 0.2 * NJIT_CALL_SECONDS:
-            break
-        nrep *= 4
-    nrep = max(1, int(nrep * NJIT_CALL_SECONDS / el))
-    return (lambda: fn(nrep, *args)), nrep
+    return njit_unit(fn, *args, seconds=NJIT_CALL_SECONDS)
 
 
 def _generic_integrate(rhs, events):
@@ -263,11 +236,23 @@ NJIT_SETUPS = {
         terminal=np.zeros(0, dtype=np.int64), y_rhs=np.array([1.0, 0.5, 1.0])),
     "arenstorf": dict(rhs=P.arenstorf_rhs_inplace, events=(), y0=np.array(P.AR_Y0),
                       args=(P.AR_MU,), t_bound=P.AR_T, direction=np.zeros(0),
-                      terminal=np.zeros(0, dtype=np.int64), y_rhs=np.array(P.AR_Y0)),
+                      terminal=np.zeros(0, dtype=np.int64), y_rhs=np.array(P.AR_Y0),
+                      floor=(F.arenstorf_floor, P.AR_MU, 1e-4)),
     "pendulum": dict(rhs=P.pendulum_rhs_inplace, events=(), y0=np.array(P.PEND_Y0),
                      args=(), t_bound=P.PEND_T, direction=np.zeros(0),
-                     terminal=np.zeros(0, dtype=np.int64), y_rhs=np.array([0.5, 0.3])),
+                     terminal=np.zeros(0, dtype=np.int64), y_rhs=np.array([0.5, 0.3]),
+                     floor=(F.pendulum_floor, 0.0, 1e-3)),
 }
+
+
+def _floor_unit(s, rtol):
+    """The scalar floor (``_floor.py``) of a setup at rtol: (unit, nrep), steps; or None."""
+    if "floor" not in s:
+        return None, None
+    fn, p, h0 = s["floor"]
+    y0 = tuple(float(v) for v in s["y0"])
+    steps, _ = fn(1, s["t_bound"], y0, p, rtol, ATOL_FACTOR * rtol, h0)
+    return _njit_unit(fn, s["t_bound"], y0, p, rtol, ATOL_FACTOR * rtol, h0), steps
 
 
 def part_njit():
@@ -288,6 +273,7 @@ def part_njit():
         units = [_njit_unit(chain, 0.0, s["y_rhs"], s["args"]),
                  _njit_unit(indep, 0.0, s["y_rhs"], s["args"])]
         counts = []
+        floors = []
         for rtol in STEP_RTOLS:
             atol = np.full(n, ATOL_FACTOR * rtol)
             steps, nfev, _ = loop(1, s["t_bound"], s["y0"], s["args"], rtol, atol,
@@ -300,12 +286,17 @@ def part_njit():
                                     s["direction"], s["terminal"], N_SUB, ws))
             units.append(_njit_unit(g_loop, s["t_bound"], s["y0"], g_args, rtol, atol,
                                     s["direction"], s["terminal"], N_SUB, ws))
+            floors.append(_floor_unit(s, rtol))
+        floor_at = [len(units) + k for k in range(len(floors))]
+        units += [f[0] for f in floors if f[0] is not None]
         timings = C.timeit_group([u for u, _ in units], min_repeat=NJIT_REPEAT_SECONDS)
         per = [(t[0] / nrep, t[1] / nrep) for t, (_, nrep) in zip(timings, units)]
         (rc_min, rc_med), (ri_min, ri_med) = per[0], per[1]
         for k, (rtol, (steps, nfev)) in enumerate(zip(STEP_RTOLS, counts)):
             (t_min, t_med), (g_min, g_med) = per[2 + 2 * k], per[3 + 2 * k]
             step_min, step_med = t_min / steps, t_med / steps
+            floor_step = (per[floor_at[k]][0] / floors[k][1]
+                          if floors[k][0] is not None else None)
             rows.append(dict(problem=name, n=n, rtol=rtol, n_steps=steps, nfev=nfev,
                              t_solve_min=t_min, t_solve_median=t_med,
                              step_min=step_min, step_median=step_med,
@@ -313,6 +304,7 @@ def part_njit():
                              generic_step_median=g_med / steps,
                              rhs_chain_min=rc_min, rhs_chain_median=rc_med,
                              rhs_indep_min=ri_min, rhs_indep_median=ri_med,
+                             floor_step=floor_step, floor_steps=floors[k][1],
                              ratio=step_min / (6 * rc_min),
                              generic_ratio=g_min / steps / (6 * rc_min),
                              ratio_indep=step_min / (6 * ri_min),
@@ -356,6 +348,12 @@ def _peer_calls():
     calls["granflow generic kernel (fun by address), njit loop"] = (
         _njit_unit(g_loop, T, y0, g_args, PEER_RTOL, atol, none_d, none_t, 1, ws), steps,
         float(np.linalg.norm(ws.y - y0)))
+    y0_t = tuple(float(v) for v in y0)
+    f_steps, f_y = F.arenstorf_floor(1, T, y0_t, P.AR_MU, PEER_RTOL, PEER_ATOL, 1e-4)
+    f_err = float(np.linalg.norm(np.array(f_y) - y0))
+    calls["floor: scalar DP5 hand-written for this RHS (bench/_floor.py), njit loop"] = (
+        _njit_unit(F.arenstorf_floor, T, y0_t, P.AR_MU, PEER_RTOL, PEER_ATOL, 1e-4),
+        f_steps, f_err)
     res = solve_ivp(P.arenstorf_rhs_inplace, (0.0, T), y0, args=args, rtol=PEER_RTOL,
                     atol=PEER_ATOL, inplace=True)
     calls["granflow solve_ivp(inplace=True), Python"] = (
@@ -378,18 +376,7 @@ def _peer_calls():
 
         @cfunc(sig)
         def ar_cyrk(dy, t, y, p):
-            mu = p[0]
-            mu1 = 1.0 - mu
-            a = y[0] + mu
-            b = y[0] - mu1
-            r1 = a * a + y[1] * y[1]
-            r2 = b * b + y[1] * y[1]
-            d1 = r1 * math.sqrt(r1)
-            d2 = r2 * math.sqrt(r2)
-            dy[0] = y[2]
-            dy[1] = y[3]
-            dy[2] = y[0] + 2.0 * y[3] - mu1 * a / d1 - mu * b / d2
-            dy[3] = y[1] - 2.0 * y[2] - mu1 * y[1] / d1 - mu * y[1] / d2
+            dy[0], dy[1], dy[2], dy[3] = P.arenstorf_f(y[0], y[1], y[2], y[3], p[0])
 
         nbsolve2_ivp = CyRK.nbsolve2_ivp
         addr = ar_cyrk.address
@@ -427,18 +414,7 @@ def _peer_calls():
     if numbalsoda is not None:
         @cfunc(numbalsoda.lsoda_sig)
         def ar_lsoda(t, y, dy, p):
-            mu = p[0]
-            mu1 = 1.0 - mu
-            a = y[0] + mu
-            b = y[0] - mu1
-            r1 = a * a + y[1] * y[1]
-            r2 = b * b + y[1] * y[1]
-            d1 = r1 * math.sqrt(r1)
-            d2 = r2 * math.sqrt(r2)
-            dy[0] = y[2]
-            dy[1] = y[3]
-            dy[2] = y[0] + 2.0 * y[3] - mu1 * a / d1 - mu * b / d2
-            dy[3] = y[1] - 2.0 * y[2] - mu1 * y[1] / d1 - mu * y[1] / d2
+            dy[0], dy[1], dy[2], dy[3] = P.arenstorf_f(y[0], y[1], y[2], y[3], p[0])
 
         dop853 = numbalsoda.dop853
         faddr = ar_lsoda.address
@@ -586,6 +562,13 @@ BREAKDOWN_COLUMNS = ("solve_ivp", "solve_ivp, span 1e-9 (fixed cost)",
                      "nfev × fun in an njit loop")
 
 
+def _floor_cells(r):
+    if r.get("floor_step") is None:
+        return "–"
+    return (f"{C.fmt_time(r['floor_step'])}, {r['floor_step'] / (6 * r['rhs_chain_min']):.2f}; "
+            f"{r['step_min'] / r['floor_step']:.2f}")
+
+
 def report(api_rows, njit_rows, info, api_note, breakdown=(), peers=()):
     out = ["## Integrator (`bench/bench_integrator.py`)", "", C.machine_md(info), ""]
     if api_rows:
@@ -723,15 +706,21 @@ def report(api_rows, njit_rows, info, api_note, breakdown=(), peers=()):
                         C.fmt_time(r["rhs_indep_min"]),
                         f"{r['ratio']:.2f}", f"{r['generic_ratio']:.2f}",
                         f"{r['ratio_per_trial']:.2f}", f"{r['ratio_indep']:.2f}",
+                        _floor_cells(r),
                         "PASS" if r["ratio"] <= TARGET_STEP_RATIO else "FAIL"])
         out += [C.md_table(["problem", "n", "rtol", "steps", "nfev", "t per solve",
                             "t per step min (median)", "generic kernel, t per step",
                             "RHS chained min (median)", "RHS independent min",
                             "step/(6 RHS chained)", "generic step/(6 RHS chained)",
                             "trial step/(6 RHS chained)", "step/(6 RHS indep.)",
+                            "floor: scalar DP5 per step, /(6 RHS chained); step/floor",
                             f"≤ {TARGET_STEP_RATIO}"], tab), "",
                 "\"trial step\" divides by all trial steps, (nfev − 2)/6, rejected ones "
                 "included (the 2 are the initial evaluation and the initial-step heuristic). "
+                "The floor (`bench/_floor.py`) is the same pair and controller written for "
+                "one right-hand side with the state in scalars (registers): no arrays, "
+                "workspace, events or checks; what any RK45 with scipy's control computes "
+                "per step, timed in the same run (its own step count). "
                 "The target column judges step/(6 RHS chained).", ""]
     if peers:
         out += [f"### Peers: the Arenstorf orbit, rtol {PEER_RTOL:.0e}, atol {PEER_ATOL:.0e}",
@@ -759,6 +748,14 @@ def report(api_rows, njit_rows, info, api_note, breakdown=(), peers=()):
                     f"RK45 per step: {ratio:.2f}× ({C.fmt_time(base['step'])} vs "
                     f"{C.fmt_time(cy['step'])}; {base['steps']} vs {cy['steps']} steps): "
                     f"{'PASS' if ratio >= TARGET_CYRK_RATIO else 'FAIL'}.", ""]
+            fl = next((r for r in peers if r["method"].startswith("floor")), None)
+            if fl is not None:
+                need = cy["step"] / TARGET_CYRK_RATIO
+                out += [f"Against the floor ({C.fmt_time(fl['step'])} per step): "
+                        f"make_solver's step is {base['step'] / fl['step']:.2f}× it, "
+                        f"CyRK's {cy['step'] / fl['step']:.2f}×; the target asks for "
+                        f"{C.fmt_time(need)} per step, {need / fl['step']:.2f}× the floor.",
+                        ""]
         else:
             out += ["CyRK is not installed (`pip install CyRK`): no CyRK rows.", ""]
 

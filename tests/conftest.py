@@ -13,6 +13,8 @@
 * ``highprec.noslip`` (the 30-digit Bagnold zone, seconds per slope) keeps its results in the
   same root, in a file keyed on highprec.py's source and the mpmath version.
 * the ``slow`` marker: ``python -m pytest -m "not slow"`` is the fast lane (docs/guide.md).
+* the ``attrs`` fixture: sets ``terminal`` / ``direction`` on a shared event function for
+  one test (test_events.py, test_solve_ivp_scipy.py).
 * hypothesis profiles: ``ci`` (the default: derandomized, so that a run is reproducible, 50
   examples) and ``explore`` (``--hypothesis-profile=explore``: random, 500 examples).
 """
@@ -25,6 +27,8 @@ import shutil
 import sys
 import time
 from pathlib import Path
+
+import pytest
 
 _HERE = Path(__file__).resolve().parent
 if str(_HERE) not in sys.path:
@@ -107,9 +111,17 @@ def pytest_report_header(config):
     return f"numba cache: {NUMBA_CACHE}"
 
 
-def pytest_collection_modifyitems(config, items):
-    import pytest
+@pytest.fixture
+def attrs(monkeypatch):
+    """``attrs(event, terminal=..., direction=...)`` sets the attributes that solve_ivp reads
+    on a shared (module-level) event function, for one test."""
+    def set_attrs(event, **kwargs):
+        for name, value in kwargs.items():
+            monkeypatch.setattr(event, name, value, raising=False)
+    return set_attrs
 
+
+def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.path.name in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)

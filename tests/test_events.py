@@ -15,15 +15,6 @@ EPS = np.finfo(float).eps
 OSC_EVENTS = (P.osc_position, P.osc_velocity, P.osc_clock)
 
 
-@pytest.fixture
-def attrs(monkeypatch):
-    """Set terminal/direction on the shared event functions for one test."""
-    def set_attrs(event, **kwargs):
-        for name, value in kwargs.items():
-            monkeypatch.setattr(event, name, value, raising=False)
-    return set_attrs
-
-
 def osc(events, t_end=7.0, rtol=1e-8, **kwargs):
     return solve_ivp(P.oscillator, (0.0, t_end), [1.0, 0.0], args=(1.0,),
                      rtol=rtol, atol=rtol, events=events, **kwargs)

@@ -226,10 +226,11 @@ def _blocks_in_loops(ir):
     return blocks, in_loop
 
 
-def test_no_reference_counting_in_the_step_loop():
+def test_no_reference_counting_and_no_vector_code_in_the_step_loop():
     # The helpers the driver inlines take borrowed views (_borrow.py): no
     # NRT_incref/decref may remain in a block that lies on a cycle (the step
-    # loop and the loops inside it).
+    # loop and the loops inside it).  And the loops over the components stay
+    # scalar (_numerics/loops.py): no vector instruction in the kernel.
     @njit
     def pendulum(t, y, dydt):
         dydt[0] = y[1]
@@ -250,3 +251,6 @@ def test_no_reference_counting_in_the_step_loop():
     offending = [b for b, lines in blocks.items() if in_loop[b] and any(
         re.search(r"call void @NRT_(incref|decref)", ln) for ln in lines)]
     assert offending == []
+    vector = [b for b, lines in blocks.items() if any(
+        re.search(r"<\d+ x double>", ln) for ln in lines)]
+    assert vector == []

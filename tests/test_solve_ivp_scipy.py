@@ -53,14 +53,6 @@ def scaled_error(y, y_true, rtol, atol):
     return np.linalg.norm(e, axis=0) / np.sqrt(e.shape[0])
 
 
-@pytest.fixture
-def attrs(monkeypatch):
-    def set_attrs(event, **kwargs):
-        for name, value in kwargs.items():
-            monkeypatch.setattr(event, name, value, raising=False)
-    return set_attrs
-
-
 EVENTS_12 = (crosses_rational_1, crosses_rational_2)
 
 

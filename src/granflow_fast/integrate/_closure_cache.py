@@ -33,14 +33,14 @@ import os
 
 from numba.core.caching import FunctionCache, IndexDataCacheFile
 
-from .._numerics import roots
+from .._numerics import loops, roots
 from . import (_control, _dense, _driver, _events, _status, _step, _tolerance,
                _workspace, tableau)
 
 # Source files whose code the closures link in (their stamps are in the key).
 _OWN_MODULES = tuple(m.__file__ for m in (
     _control, _dense, _driver, _events, _status, _step, _tolerance,
-    _workspace, tableau, roots))
+    _workspace, tableau, loops, roots))
 
 
 class ClosureCache(FunctionCache):

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .._numerics.loops import scalar_loop
 from ._status import NON_FINITE, STEP_UNDERFLOW
 from ._step import trial_step
 from ._tolerance import tol_at
@@ -76,6 +77,7 @@ def initial_step_first(y0, f0, rtol, atol, interval_length):
     s0 = 0.0
     s1 = 0.0
     for i in range(y0.shape[0]):
+        scalar_loop()
         scale = atol[i] + abs(y0[i]) * tol_at(rtol, i)
         s0 += (y0[i] / scale) ** 2
         s1 += (f0[i] / scale) ** 2
@@ -99,6 +101,7 @@ def initial_step_second(y0, f0, f1, rtol, atol, h0, d1, interval_length,
     bounded by the interval and ``max_step``."""
     s2 = 0.0
     for i in range(y0.shape[0]):
+        scalar_loop()
         scale = atol[i] + abs(y0[i]) * tol_at(rtol, i)
         s2 += ((f1[i] - f0[i]) / scale) ** 2
     d2 = math.sqrt(s2) / math.sqrt(y0.shape[0]) / h0

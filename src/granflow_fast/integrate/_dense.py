@@ -25,6 +25,7 @@ References
 
 from numba import njit
 
+from .._numerics.loops import scalar_loop
 from .tableau import P
 
 # The entries of P that are not structurally zero, as named constants (numba
@@ -46,6 +47,7 @@ def dense_coefficients(K, Q):
     accepted step, without a temporary.  The sums are written out (a loop
     over the tableau took ~4x as long, measured), in the order j = 0 .. 6."""
     for i in range(K.shape[1]):
+        scalar_loop()
         k0 = K[0, i]
         k2 = K[2, i]
         k3 = K[3, i]
@@ -66,6 +68,7 @@ def dense_eval_at(x, h, y_old, Q, out):
     """The interpolant at ``sigma = x`` of a step of length ``h`` from
     ``y_old`` with coefficients ``Q``, into ``out`` (shape (n,))."""
     for i in range(y_old.shape[0]):
+        scalar_loop()
         poly = Q[i, 0] + x * (Q[i, 1] + x * (Q[i, 2] + x * Q[i, 3]))
         out[i] = y_old[i] + h * (x * poly)
 

@@ -25,6 +25,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .._numerics.loops import scalar_loop
 from . import _workspace as W
 from ._borrow import borrow
 from ._control import advance, initial_step_first, initial_step_second
@@ -48,12 +49,6 @@ def _all_finite(x):
         if not math.isfinite(x[i]):
             return False
     return True
-
-
-@njit(cache=True)
-def _copy(src, dst):
-    for i in range(src.shape[0]):
-        dst[i] = src[i]
 
 
 @njit(cache=True)
@@ -180,7 +175,7 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         # initial event values.  Returns (code, h_abs, nfev), code 0 to go on.
         y = ws.y
         f = ws.K[0]
-        _copy(y0, y)
+        W.copy_state(y0, y)
         counts = ws.ev_count   # bound first: see _workspace.finish
         for k in range(counts.shape[0]):
             counts[k] = 0
@@ -200,6 +195,7 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
             f1 = ws.K[1]
             dt = h0 * sgn
             for i in range(y.shape[0]):
+                scalar_loop()
                 ys[i] = y[i] + dt * f[i]
             rhs(t0 + dt, ys, f1, args)
             nfev += 1
@@ -286,11 +282,12 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
                     _put(b_ts, b_ys, b_Qs, m, t_new, y_new, Q, store_q)
                 m += 1
             if stopped:
-                _copy(yd, y)
+                W.copy_state(yd, y)
                 t = t_stop
                 status = TERMINATED
                 break
             for i in range(y.shape[0]):
+                scalar_loop()
                 y[i] = y_new[i]
                 k0[i] = k6[i]
             t = t_new

@@ -41,6 +41,7 @@ from numba import njit
 
 from .._numerics.roots import brent_step
 from ._dense import dense_coefficients, dense_eval, dense_eval_at
+from ._workspace import copy_state
 
 # Event roots are located to |dt| <= ROOT_TOL_EPS * eps * max(|t|, |h|), a few
 # ulps, like scipy's brentq(xtol=4*EPS, rtol=4*EPS).
@@ -69,12 +70,6 @@ def is_crossing(g_a, g_b, direction):
     if (direction > 0 and not rising) or (direction < 0 and rising):
         return False
     return True
-
-
-@njit(cache=True)
-def _copy(src, dst):
-    for i in range(src.shape[0]):
-        dst[i] = src[i]
 
 
 def make_event_kernels(eval_all, eval_one, count_events):
@@ -162,7 +157,7 @@ def make_event_kernels(eval_all, eval_one, count_events):
             e = cand_e[k]
             root = cand_t[k]
             if root == t_new:
-                _copy(y_new, yd)
+                copy_state(y_new, yd)
             else:
                 dense_eval(root, t_old, h, y_old, Q, yd)
             count = counts[e]

@@ -19,9 +19,9 @@ import numpy as np
 from numba import njit, types
 
 from .._numerics import first_class
-from . import _closure_cache
+from . import _closure_cache, _solver
 from ._driver import build_kernels
-from ._solver import RHS_SHAPE_ERROR
+from ._solver import rhs_caller
 
 #: Type of ``y`` and ``dydt`` as the kernels pass them.
 STATE = types.Array(types.float64, 1, "C")
@@ -107,28 +107,12 @@ _ADAPTERS = {}
 def _adapter(fun, inplace):
     adapter = _ADAPTERS.get((fun, inplace))
     if adapter is None:
-        adapter = _ADAPTERS[fun, inplace] = _make_adapter(fun, inplace)
-        key = _closure_cache.solver_key(fun, (), inplace, __file__)
+        adapter = _ADAPTERS[fun, inplace] = rhs_caller(fun, inplace,
+                                                         inline="never")
+        # (its code is rhs_caller's: _solver.py's stamp is in the key)
+        key = _closure_cache.solver_key(fun, (), inplace, _solver.__file__)
         if key is not None:   # cached on disk with fun (cache=True funs)
             _closure_cache.enable((adapter,), key)
-    return adapter
-
-
-def _make_adapter(fun, inplace):
-    if inplace:
-        @njit
-        def adapter(t, y, out, args):
-            fun(t, y, out, *args)
-    else:
-        @njit
-        def adapter(t, y, out, args):
-            value = fun(t, y, *args)
-            # numba does no bounds checking: a result of the wrong length
-            # would be read out of bounds.
-            if len(value) != out.shape[0]:
-                raise ValueError(RHS_SHAPE_ERROR)
-            for i in range(out.shape[0]):
-                out[i] = value[i]
     return adapter
 
 

@@ -73,14 +73,16 @@ def event_evaluators(events):
     return eval_all, eval_one
 
 
-def rhs_caller(fun, inplace):
-    """``rhs(t, y, out, args)`` that writes ``fun``'s dy/dt into ``out``."""
+def rhs_caller(fun, inplace, inline="always"):
+    """``rhs(t, y, out, args)`` that writes ``fun``'s dy/dt into ``out``;
+    ``inline`` is numba's option (``"never"``: a function of its own, whose
+    address the generic kernel calls)."""
     if inplace:
-        @njit(inline="always")
+        @njit(inline=inline)
         def rhs(t, y, out, args):
             fun(t, y, out, *args)
     else:
-        @njit(inline="always")
+        @njit(inline=inline)
         def rhs(t, y, out, args):
             value = fun(t, y, *args)
             # numba does no bounds checking: a result of the wrong length

@@ -21,6 +21,7 @@ import math
 
 from numba import njit
 
+from .._numerics.loops import scalar_loop
 from ._tolerance import tol_at
 from .tableau import A, B, C, E
 
@@ -75,23 +76,29 @@ def trial_step(rhs, t, h, y, args, rtol, atol, k0, k1, k2, k3, k4, k5, k6,
     """
     n = y.shape[0]
     for i in range(n):
+        scalar_loop()
         ys[i] = y[i] + (k0[i] * A10) * h
     rhs(t + C1 * h, ys, k1, args)
     for i in range(n):
+        scalar_loop()
         ys[i] = y[i] + (k0[i] * A20 + k1[i] * A21) * h
     rhs(t + C2 * h, ys, k2, args)
     for i in range(n):
+        scalar_loop()
         ys[i] = y[i] + (k0[i] * A30 + k1[i] * A31 + k2[i] * A32) * h
     rhs(t + C3 * h, ys, k3, args)
     for i in range(n):
+        scalar_loop()
         ys[i] = y[i] + (k0[i] * A40 + k1[i] * A41 + k2[i] * A42
                         + k3[i] * A43) * h
     rhs(t + C4 * h, ys, k4, args)
     for i in range(n):
+        scalar_loop()
         ys[i] = y[i] + (k0[i] * A50 + k1[i] * A51 + k2[i] * A52
                         + k3[i] * A53 + k4[i] * A54) * h
     rhs(t + C5 * h, ys, k5, args)
     for i in range(n):
+        scalar_loop()
         y_new[i] = y[i] + h * (k0[i] * B0 + k1[i] * B1 + k2[i] * B2
                                + k3[i] * B3 + k4[i] * B4 + k5[i] * B5)
     rhs(t + h, y_new, k6, args)

@@ -15,6 +15,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .._numerics.loops import scalar_loop
 from ._borrow import borrow
 
 from ._tolerance import tol_fits
@@ -54,6 +55,15 @@ Workspace = namedtuple("Workspace", [
     "info_f",    # (4,) float64 scalar outputs, see INFO_*
     "info_i",    # (5,) int64 scalar outputs, see INFO_*
 ])
+
+
+@njit(cache=True)
+def copy_state(src, dst):
+    """``dst[:] = src`` for arrays of shape (n,), as a scalar loop (slice
+    assignment would pull numba's error formatting into the kernels)."""
+    for i in range(src.shape[0]):
+        scalar_loop()
+        dst[i] = src[i]
 
 
 @njit(inline="always")
