@@ -2,16 +2,17 @@
 
 :func:`make_solver` compiles the whole integrator around each ``fun`` (about
 10 s with a cold cache).  ``solve_ivp`` instead calls a ``fun`` it has not
-seen through this module: the kernels here are compiled (and cached on disk)
-once per calling convention and per types of ``args``, and take ``fun`` and
-the events as the addresses of their compiled code, in an int64 array, called
-through numba's first-class function type (see
+seen through this module: the kernel here is compiled (and cached on disk)
+once per types of ``args``, for both calling conventions, and takes ``fun``
+(in a small adapter, see :func:`addresses`) and the events as the addresses
+of their compiled code, in an int64 array, called through numba's
+first-class function type (see
 :mod:`granflow_fast._numerics.first_class`, which also says what depends on
 numba's internals).  A new ``fun`` then costs only its own compilation, and
 an exception it raises propagates to ``solve_ivp``'s caller.
 
 If the installed numba lacks what this path needs (``AVAILABLE`` False), or a
-``fun`` does not compile to the signature here, ``solve_ivp`` falls back to
+function does not compile to the signature here, ``solve_ivp`` falls back to
 :func:`make_solver` (slower start, same results).
 """
 

@@ -7,8 +7,9 @@ the integration itself is one call of a compiled ``integrate_flat``:
   the kernel of :mod:`._generic`, compiled once for every ``fun`` (per
   calling convention and types of ``args``) and cached on disk, which calls
   ``fun`` by address: a new ``fun`` costs only its own compilation;
-* otherwise (e.g. a ``fun`` that returns a tuple) the kernels that
-  :func:`make_solver` compiles around ``fun``.
+* otherwise (numba's internals are not the expected ones, or an event
+  does not compile to a float result) the kernels that :func:`make_solver`
+  compiles around ``fun``.
 
 The fixed cost of a call matters (a short solve is a few microseconds of
 compiled work), so the Python side avoids numpy calls on tiny arrays:
@@ -210,14 +211,14 @@ def solve_ivp(fun, t_span, y0, method="RK45", t_eval=None,
     event function that is exactly 0 at ``t0`` is not reported there.  See
     :mod:`granflow_fast.integrate._events`.
 
-    The first call for a given ``fun`` compiles ``fun`` (and the events) for
-    the signature the kernels call: ``(t: float64, y: float64[::1], *args)``
-    (with ``dydt: float64[::1]`` after ``y`` if ``inplace``), returning a
-    ``float64[::1]`` array (nothing if ``inplace``; a float for events).
-    The integrator itself is compiled once per calling convention and per
-    numba types of ``args``, and cached on disk by numba, so a new ``fun``
-    costs only its own compilation.  A ``fun`` that does not compile to that
-    signature (e.g. it returns a tuple) gets kernels compiled around it
+    The first call for a given ``fun`` compiles ``fun`` (inside a small
+    adapter that writes its result into the kernel's array, for either
+    convention) and the events for ``(t: float64, y: float64[::1], *args)``
+    (events returning a float).  The integrator itself is compiled once for
+    every ``fun``, per numba types of ``args``, and cached on disk, so a new
+    ``fun`` costs only its own compilation.  If that kernel cannot be used
+    (numba's internals are not the expected ones, or an event does not
+    compile to a float result), kernels are compiled around ``fun``
     (:func:`granflow_fast.integrate.make_solver`, seconds; cached on disk if
     ``fun`` and every event are module-level ``@njit(cache=True)``
     functions).  Later calls reuse the kernels and a workspace per
