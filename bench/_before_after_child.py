@@ -70,6 +70,15 @@ def physics_units():
             lambda rtol=rtol: ch.builtin_solve_noslip(tan_t, p, rtol), 1)
         units[f"builtin_trace_line, 22.6°, H*, rtol {rtol:.0e}"] = (
             lambda rtol=rtol: ch.builtin_trace_line(tan_t, 0.5, H, 0.0, p, rtol, 0.5), 1)
+    # The rough-wall kernel as solve_channel(22.6) calls it (the main job), in trees that
+    # have the engine with its settings array (issue 13 on).
+    from granflow_fast import api
+    from granflow_fast.physics import matching as mz
+    if hasattr(mz, "DEFAULT_CFG") and hasattr(api, "DEFAULT_RTOL_ROUGH"):
+        rtol = api.DEFAULT_RTOL_ROUGH
+        units[f"builtin_solve_rough, 22.6°, default rtol {rtol:.0e}, profiles"] = (
+            lambda: mz.builtin_solve_rough(tan_t, p, rtol, rtol * mz.INNER_RTOL_FACTOR,
+                                           True, mz.DEFAULT_CFG), 1)
     return units
 
 

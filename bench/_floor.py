@@ -15,18 +15,12 @@ import math
 
 from numba import njit
 
-from granflow_fast.integrate.tableau import A, B, C, E
+# The tableau's coefficients as the compiled step names them (0-based stages).
+from granflow_fast.integrate._step import (
+    A10, A20, A21, A30, A31, A32, A40, A41, A42, A43, A50, A51, A52, A53, A54,
+    B0, B1, B2, B3, B4, B5, C1, C2, C3, C4, C5, E0, E1, E2, E3, E4, E5, E6)
 
 from _problems import arenstorf_f
-
-C2, C3, C4, C5 = (float(c) for c in C[1:5])
-A21 = float(A[1, 0])
-A31, A32 = (float(a) for a in A[2, :2])
-A41, A42, A43 = (float(a) for a in A[3, :3])
-A51, A52, A53, A54 = (float(a) for a in A[4, :4])
-A61, A62, A63, A64, A65 = (float(a) for a in A[5, :5])
-B1, B2, B3, B4, B5, B6 = (float(b) for b in B)
-E1, E2, E3, E4, E5, E6, E7 = (float(e) for e in E)
 
 
 def make_floor(f, comb, n):
@@ -48,14 +42,14 @@ def make_floor(f, comb, n):
             while t < t_end:
                 if t + h > t_end:
                     h = t_end - t
-                k2 = f(t + C2 * h, comb(y, h, (k1,), (A21,)), p)
-                k3 = f(t + C3 * h, comb(y, h, (k1, k2), (A31, A32)), p)
-                k4 = f(t + C4 * h, comb(y, h, (k1, k2, k3), (A41, A42, A43)), p)
-                k5 = f(t + C5 * h, comb(y, h, (k1, k2, k3, k4), (A51, A52, A53, A54)),
+                k2 = f(t + C1 * h, comb(y, h, (k1,), (A10,)), p)
+                k3 = f(t + C2 * h, comb(y, h, (k1, k2), (A20, A21)), p)
+                k4 = f(t + C3 * h, comb(y, h, (k1, k2, k3), (A30, A31, A32)), p)
+                k5 = f(t + C4 * h, comb(y, h, (k1, k2, k3, k4), (A40, A41, A42, A43)),
                        p)
-                k6 = f(t + h, comb(y, h, (k1, k2, k3, k4, k5), (A61, A62, A63, A64, A65)),
+                k6 = f(t + h, comb(y, h, (k1, k2, k3, k4, k5), (A50, A51, A52, A53, A54)),
                        p)
-                y_new = comb(y, h, (k1, k2, k3, k4, k5, k6), (B1, B2, B3, B4, B5, B6))
+                y_new = comb(y, h, (k1, k2, k3, k4, k5, k6), (B0, B1, B2, B3, B4, B5))
                 k7 = f(t + h, y_new, p)
                 err = _norm(y, y_new, h, (k1, k2, k3, k4, k5, k6, k7), rtol, atol, idx)
                 if err < 1.0:
@@ -99,7 +93,7 @@ def comb4(y, h, ks, cs):
 def _norm(y, y_new, h, ks, rtol, atol, idx):
     acc = 0.0
     for i in idx:
-        e = h * _dot(ks, (E1, E2, E3, E4, E5, E6, E7), i)
+        e = h * _dot(ks, (E0, E1, E2, E3, E4, E5, E6), i)
         scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
         acc += (e / scale) ** 2
     return math.sqrt(acc / len(idx))

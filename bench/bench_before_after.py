@@ -7,7 +7,8 @@ process per tree (compilation, cache loading).  Every row is the minimum over th
 children of each child's t_min (interleaved repeats inside a child; the
 alternation of the children spreads a change of the machine's load over both
 trees).  Rows: the physics kernels ``builtin_solve_noslip`` and
-``builtin_trace_line`` (θ = 22.6°), and the time per accepted step of
+``builtin_trace_line`` (θ = 22.6°), ``builtin_solve_rough`` as
+``solve_channel(22.6)`` calls it (in trees that have it), and the time per accepted step of
 ``make_solver(..., inplace=True).integrate`` in an njit loop of many solves
 (constant friction with its event at n_sub = 1, 2 — the physics traces' — and 8,
 and without it; Arenstorf; the pendulum).

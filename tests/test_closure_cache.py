@@ -63,12 +63,17 @@ print(json.dumps(dict(
 """
 
 
+def _child(script, args, env, timeout=900):
+    # Run a child script; its last stdout line is a JSON dict.
+    out = subprocess.run([sys.executable, str(script), *args], env=env,
+                         capture_output=True, text=True, timeout=timeout)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def _run_child(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
-    out = subprocess.run([sys.executable, str(tmp_path / "child.py"),
-                          str(tmp_path)], env=env, capture_output=True,
-                         text=True, timeout=600, check=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return _child(tmp_path / "child.py", [str(tmp_path)], env, timeout=600)
 
 
 def _write_module(tmp_path, alpha):
@@ -205,11 +210,7 @@ def test_kernels_cached_by_different_processes_load_together(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
 
     def child(names):
-        out = subprocess.run([sys.executable, str(tmp_path / "child2.py"),
-                              str(tmp_path), names], env=env,
-                             capture_output=True, text=True, timeout=900)
-        assert out.returncode == 0, out.stderr[-2000:]
-        return json.loads(out.stdout.strip().splitlines()[-1])
+        return _child(tmp_path / "child2.py", [str(tmp_path), names], env)
 
     # The first process compiles and caches numba's and the integrator's
     # module-level functions; then each kernel is compiled in a process that
@@ -294,11 +295,7 @@ def test_a_new_fun_loads_the_generic_kernel_from_the_cache(tmp_path):
     env = dict(os.environ)
 
     def child(module):
-        out = subprocess.run([sys.executable, str(tmp_path / "child3.py"),
-                              str(tmp_path), module], env=env,
-                             capture_output=True, text=True, timeout=900)
-        assert out.returncode == 0, out.stderr[-2000:]
-        return json.loads(out.stdout.strip().splitlines()[-1])
+        return _child(tmp_path / "child3.py", [str(tmp_path), module], env)
 
     first = child("fa")
     second = child("fb")
