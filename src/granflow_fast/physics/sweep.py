@@ -151,14 +151,11 @@ def solve_point(addr_noslip, addr_rough, theta_deg, mu_s, mu_2, I0, wall, mu_w, 
         cfg[mz.G_MU_W] = mu_w
     st, sc, cn, steps, prof = _call_rough(
         addr_rough, (tan_theta, p, rtol, rtol * mz.INNER_RTOL_FACTOR, False, cfg))
-    if st == CALLEE_RAISED:  # the callee raised: its arrays are empty (see _native)
-        io[I_STATUS] = ST_FAILED
-        io[I_KSTATUS] = st
-        return
-    io[I_NOUTER] = steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]
-    io[I_NFEV] = cn[mz.C_NFEV]
-    io[I_NSHOOT] = cn[mz.C_SHOOT]
-    io[I_NTRACE] = cn[mz.C_TRACE]
+    if st != CALLEE_RAISED:  # (if the callee raised, its arrays are empty: see _native)
+        io[I_NOUTER] = steps[mz.K_STEPS_A] + steps[mz.K_STEPS_B]
+        io[I_NFEV] = cn[mz.C_NFEV]
+        io[I_NSHOOT] = cn[mz.C_SHOOT]
+        io[I_NTRACE] = cn[mz.C_TRACE]
     if st != ch.OK:
         # no partial numbers: the Bagnold columns go back to NaN (as api.solve_channel)
         for k in range(1, NF):
