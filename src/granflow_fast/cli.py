@@ -163,6 +163,10 @@ def _cmd_solve(ns):
 
     if ns.flux is not None and ns.theta is not None:
         return _fail("give --theta or --flux, not both")
+    if ns.plot and ns.wall == "coulomb":
+        # velocity_field draws the rough wall's lines (tangent to the wall)
+        return _fail("--plot draws the rough wall's velocity field or the no-slip flow net; "
+                     "it has no Coulomb-wall version yet")
     try:
         law = _law_from_ns(ns)
         kw = dict(half_width=ns.half_width, diameter=ns.diameter, g=ns.g, law=law,
@@ -388,7 +392,8 @@ def _cmd_phase(ns):
     from . import api
 
     map_mode = any(x is not None for x in (ns.theta_range, ns.psi_range, ns.res, ns.out,
-                                           ns.z_range)) or ns.matching
+                                           ns.z_range, ns.mu_w)) or ns.matching
+    map_mode = map_mode or ns.wall != "rough"
     if map_mode:
         return _cmd_phase_map(ns)
     try:
@@ -429,6 +434,8 @@ def _cmd_phase_map(ns):
                 raise ValueError("--matching is at one slope: give --theta, not --theta-range")
             if ns.theta is None:
                 raise ValueError("--matching needs --theta")
+        elif ns.wall != "rough" or ns.mu_w is not None:
+            raise ValueError("--wall and --mu-w go with --matching")
         elif ns.theta is not None:
             raise ValueError("give --theta (Fig. 4) or --theta-range (the map), not both")
         elif ns.z_range is not None:
@@ -445,7 +452,8 @@ def _cmd_phase_map(ns):
                 _check_writable(path, what)
         law = _law_from_ns(ns)
         if ns.matching:
-            m = pm.matching_field(ns.theta, zr, pr, res, law=law,
+            m = pm.matching_field(ns.theta, zr, pr, res, law=law, wall=ns.wall,
+                                  mu_w=ns.mu_w,
                                   rtol=ns.rtol if ns.rtol else pm.DEFAULT_SHOOT_RTOL,
                                   threads=ns.threads)
         else:
@@ -476,6 +484,8 @@ def _cmd_phase_map(ns):
         summary["no_tangency_pixels"] = summary["pixels_by_code"].get("no_tangency", 0)
         summary["shoot_failed_pixels"] = summary["pixels_by_code"].get("shoot_failed", 0)
         summary["theta_deg"] = m["theta_deg"]
+        summary["wall"] = m["wall"]
+        summary["mu_w"] = m["mu_w"] if m["wall"] == "coulomb" else None
     if ns.json:
         print(json.dumps(summary))
     else:
@@ -485,7 +495,8 @@ def _cmd_phase_map(ns):
                   f"{m['threads']} threads, trace rtol {m['trace_rtol']:g})")
             print("pixels: " + ", ".join(f"{k} {v}" for k, v in summary["pixels_by_code"].items()))
         else:
-            print(f"matching ODE direction field at theta = {m['theta_deg']:g} deg: "
+            wall = f", coulomb wall mu_w = {m['mu_w']:g}" if m["wall"] == "coulomb" else ""
+            print(f"matching ODE direction field at theta = {m['theta_deg']:g} deg{wall}: "
                   f"{m['z'].size} x {m['psi'].size} shootings in {m['seconds']:.2f} s; "
                   f"{summary['no_tangency_pixels']} without wall tangency, "
                   f"{summary['shoot_failed_pixels']} failed shootings")
@@ -515,6 +526,39 @@ def _cmd_figures(ns):
     print(f"{len(entries)} figures and index.md written to {ns.out} "
           f"in {time.perf_counter() - t0:.1f} s")
     return 0
+
+
+# ------------------------------------------------------------------ compile
+
+
+def _cmd_compile(ns):
+    """Compile and cache every kernel group (or those named), one line per group."""
+    from . import compilation
+
+    unknown = [g for g in ns.groups if g not in compilation.GROUPS]
+    if unknown:
+        return _fail(f"unknown kernel group {unknown[0]!r}; one of {', '.join(compilation.GROUPS)}")
+    times = compilation.compile_groups(ns.groups or None, progress=not ns.no_progress)
+    width = max(len(g) for g in times)
+    for g, t in times.items():
+        print(f"{g:<{width}}  {t:8.1f} s   {compilation.GROUPS[g][0]}")
+    print(f"{'total':<{width}}  {sum(times.values()):8.1f} s   cached in {compilation._cache_dir()}")
+    return 0
+
+
+def _kernel_groups(ns):
+    """The kernel groups (compilation.GROUPS) a command needs, for the compile notice."""
+    if ns.command == "solve":
+        # every wall solves the Bagnold zone with the no-slip engine first
+        return ("no-slip",) if ns.wall == "no-slip" else ("no-slip", "rough")
+    if ns.command == "phase":
+        return ("maps",) if (ns.matching or ns.theta_range or ns.psi_range or ns.res
+                             or ns.out) else ("phase",)
+    if ns.command == "figures":
+        return ("deadzone", "phase", "no-slip", "rough", "maps")
+    if ns.command == "sweep":
+        return ("no-slip", "rough", "sweep")  # the sweep loop calls both engines
+    return (ns.command,)
 
 
 # ------------------------------------------------------------------ parser
@@ -559,7 +603,8 @@ def build_parser():
     s.add_argument("--profiles", metavar="FILE.csv",
                    help="write the axis, wall and surface velocity profiles as CSV")
     s.add_argument("--plot", metavar="FILE",
-                   help="draw the velocity field (rough) or the flow net (no-slip, Fig. 6) into FILE")
+                   help="draw the velocity field (rough) or the flow net (no-slip, Fig. 6) into "
+                        "FILE (not for --wall coulomb)")
     s.set_defaults(func=_cmd_solve)
 
     f = sub.add_parser("phase", help="psi phase diagram (Eq. 30, Fig. 4), (theta, psi) maps, "
@@ -582,6 +627,10 @@ def build_parser():
                    help="the (ln h/a, psi) direction field of the matching ODE at --theta")
     f.add_argument("--z-range", metavar="A:B", default=None,
                    help="ln(h/a) range of --matching (default around the solution)")
+    f.add_argument("--wall", choices=["rough", "coulomb"], default="rough",
+                   help="the side wall of --matching (coulomb: friction --mu-w)")
+    f.add_argument("--mu-w", type=_finite_float, default=None,
+                   help="Coulomb wall friction of --matching (with --wall coulomb)")
     f.add_argument("--rtol", type=_positive_float, default=None,
                    help="trace tolerance of the map (1e-6) or shooting tolerance (1e-8)")
     f.add_argument("--no-trace", action="store_true",
@@ -621,12 +670,25 @@ def build_parser():
     g.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
     g.add_argument("--quick", action="store_true", help="coarse sweeps (for tests)")
     g.set_defaults(func=_cmd_figures)
+
+    from .compilation import GROUPS  # no numba import before a command runs
+
+    c = sub.add_parser("compile", help="compile and cache every kernel (for images, clusters, CI)")
+    c.add_argument("groups", nargs="*", metavar="GROUP",
+                   help=f"kernel groups (default all): {', '.join(GROUPS)}")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.set_defaults(func=_cmd_compile)
     return p
 
 
 def main(argv=None):
     ns = build_parser().parse_args(argv)
-    return ns.func(ns)
+    if ns.command == "compile":
+        return ns.func(ns)
+    from .compilation import compile_notice
+
+    with compile_notice(_kernel_groups(ns)):
+        return ns.func(ns)
 
 
 if __name__ == "__main__":  # pragma: no cover

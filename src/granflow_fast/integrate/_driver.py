@@ -167,7 +167,9 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
     def workspace(n, n_events, ev_capacity):
         if n < 1 or ev_capacity < 0:
             raise ValueError("need n >= 1 and ev_capacity >= 0")
-        return W.allocate(n, n_events, ev_capacity)
+        # int(): an integer constant at the call site would be typed Literal[int] and
+        # give one compiled allocate per value (bench/bench_compile.py)
+        return W.allocate(int(n), int(n_events), int(ev_capacity))
 
     @njit(inline="always")
     def start(t0, t_bound, y0, args, rtol, atol, first_step, max_step, ws):
@@ -214,8 +216,8 @@ def build_kernels(rhs, eval_all, eval_one, count_events):
         # doubling and extended after each step if store (integrate passes
         # placeholders and store False); Qs is written only if store_q.
         # Returns (status, t, nfev, n_steps, traj).
-        W.check_inputs(y0, rtol, atol, direction, terminal, n_sub,
-                       count_events(args), ws)
+        W.check_inputs(y0, rtol, atol, direction, terminal, int(n_sub),
+                       int(count_events(args)), ws)
         # Views without reference counts (see _borrow.py): the helpers below
         # take them as arguments at no cost.
         ws = W.borrowed(ws)
