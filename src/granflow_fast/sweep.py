@@ -47,6 +47,7 @@ from ._parallel import numba_threads
 from ._validate import check_number
 from .physics import matching as mz
 from .physics import sweep as ks
+from .physics._native import CALLEE_RAISED
 
 #: Status code -> name of a sweep row.
 STATUS = {0: "ok", 1: "no_steady_flow", 2: "failed", 3: "invalid", -1: "pending"}
@@ -62,6 +63,7 @@ KERNEL_MESSAGES = {
                          "span e^Z_SPAN h_Bagnold (a very weak Coulomb wall)"),
     **api.KERNEL_MESSAGES,
     ks.INVARIANT_VIOLATED: "invariant violated: Bagnold line shorter than its chord",
+    CALLEE_RAISED: "the compiled kernel raised an exception (see physics/_native.py)",
 }
 
 #: Wall names, in the order of their codes in the ``wall`` column (physics.sweep.W_*).

@@ -33,11 +33,14 @@ import os
 
 from numba.core.caching import FunctionCache, IndexDataCacheFile
 
-from .._numerics import roots
-from . import tableau
+from .._numerics import loops, roots
+from . import (_control, _dense, _driver, _events, _status, _step, _tolerance,
+               _workspace, tableau)
 
 # Source files whose code the closures link in (their stamps are in the key).
-_OWN_MODULES = (tableau.__file__, roots.__file__)
+_OWN_MODULES = tuple(m.__file__ for m in (
+    _control, _dense, _driver, _events, _status, _step, _tolerance,
+    _workspace, tableau, loops, roots))
 
 
 class ClosureCache(FunctionCache):
@@ -138,6 +141,19 @@ def solver_key(fun, events, inplace, own_file):
     name = hashlib.sha256("\0".join(identities).encode()).hexdigest()[:20]
     stamp = hashlib.sha256("\0".join(identities + stamps).encode()).hexdigest()
     return name, stamp
+
+
+def own_key(name, own_file):
+    """The cache name and stamp of kernels that depend only on the
+    integrator's own files (``_generic``'s): like :func:`solver_key`, with
+    ``name`` for the user functions.  numba's own cache would watch only
+    ``own_file``, not the driver it links in."""
+    try:
+        stamps = [_file_stamp(path) for path in (own_file,) + _OWN_MODULES]
+    except OSError:
+        return None
+    stamp = hashlib.sha256("\0".join([name] + stamps).encode()).hexdigest()
+    return hashlib.sha256(name.encode()).hexdigest()[:20], stamp
 
 
 def enable(dispatchers, key):
