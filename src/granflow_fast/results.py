@@ -171,3 +171,62 @@ class ChannelResult:
         d = _scalar_dict(self, exclude=("law",))
         d["law"] = repr(self.law)
         return d
+
+
+@dataclass(frozen=True)
+class PDEResult:
+    """The 2D μ(I) reference solve of the cross-section (``reference.pde.solve_pde``).
+
+    SI units as :class:`ChannelResult`: ``V_max`` the surface velocity on the axis, ``q``
+    the flux per unit channel width 2a (``Q = 2a q``), ``h_max`` the depth of the flowing
+    zone on the axis and ``h_wall`` on the wall (both where ``|τ|/P`` falls through μs),
+    ``w_wall_surface`` the velocity at the top of the wall.  Profiles: ``surface_x``/
+    ``surface_w`` (``w(x, 0)``), ``profile_h``/``profile_w`` (axis), ``wall_y``/``wall_w``
+    and ``wall_shear_over_P`` (``|τ_xz|/P`` on the wall), ``axis_stress_ratio`` (``|τ|/P``
+    on the axis).  Work: ``n_newton`` Newton steps, ``n_picard`` Picard fallbacks,
+    ``n_continuation`` ε stages, ``timing`` [s] (setup, assembly, solve, total).
+    """
+
+    status: str
+    message: str
+    theta_deg: float
+    wall: str
+    mu_w: float
+    strong_no_slip: bool
+    half_width: float
+    diameter: float
+    g: float
+    depth: float
+    eps: float
+    mesh: tuple
+    V_max: float
+    q: float
+    h_max: float
+    h_wall: float
+    w_wall_surface: float
+    Q: float = math.nan
+    n_dofs: int = 0
+    n_newton: int = 0
+    n_picard: int = 0
+    n_continuation: int = 0
+    timing: dict = field(repr=False, default_factory=dict)
+    law: object = field(repr=False, default=None)
+    surface_x: np.ndarray = field(repr=False, default=None)
+    surface_w: np.ndarray = field(repr=False, default=None)
+    profile_h: np.ndarray = field(repr=False, default=None)
+    profile_w: np.ndarray = field(repr=False, default=None)
+    wall_y: np.ndarray = field(repr=False, default=None)
+    wall_w: np.ndarray = field(repr=False, default=None)
+    wall_shear_over_P: np.ndarray = field(repr=False, default=None)
+    axis_stress_ratio: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def success(self):
+        return self.status == OK
+
+    def to_dict(self):
+        d = _scalar_dict(self, exclude=("law", "timing"))
+        d["mesh"] = list(self.mesh)
+        d["law"] = repr(self.law)
+        d["timing"] = dict(self.timing)
+        return d

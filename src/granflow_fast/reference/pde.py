@@ -1,0 +1,641 @@
+"""The 2D μ(I) reference solve of the channel's cross-section (finite elements, scikit-fem).
+
+This is a *reference*, not the main path: it solves the same rheology as the characteristic
+construction of de Ryck et al. (Sect. 4) without its assumptions, to measure how far the
+construction is from the exact steady, fully developed μ(I) flow (docs/model-accuracy.md).
+It is slow (seconds to a minute per solve) and needs scikit-fem (``pip install ".[pde]"``).
+
+The problem (half cross-section ``0 <= x <= a``, depth ``0 <= y <= D`` below the flat free
+surface, ``w(x, y)`` the down-slope velocity; lithostatic ``P = ρ g cos θ y``, Sect. 2):
+
+.. math::
+
+    \\nabla\\cdot\\Big(\\mu(I) P \\frac{\\nabla w}{|\\nabla w|}\\Big) + ρ g \\sin θ = 0,
+    \\qquad I = \\frac{d |\\nabla w|}{\\sqrt{P/ρ}},
+
+with symmetry at ``x = 0``, a stress-free surface ``y = 0`` (both natural), ``w = 0`` on the
+bottom ``y = D`` (deep in the static heap) and, on the wall ``x = a``, either a Coulomb friction
+``τ_w = μ_w P`` where it slides, or no slip.  In units of ``d`` and ``sqrt(g d)`` the solution
+minimises the convex energy
+
+.. math::
+
+    J(w) = \\int Φ_ε(|\\nabla w|, y)\\,dA - \\tan θ \\int w\\,dA
+           + \\int_{wall} μ_w\\, y\\, \\sqrt{w^2 + ε^2}\\,dl,
+    \\qquad Φ(s, y) = \\int_0^s μ\\Big(\\frac{s'}{\\sqrt{y\\cos θ}}\\Big) y\\,ds'
+           = y\\sqrt{y \\cos θ}\\, M\\Big(\\frac{s}{\\sqrt{y\\cos θ}}\\Big),
+
+``M(I) = ∫_0^I μ``, ``Φ_ε(s) = Φ(sqrt(s² + ε²))`` (convex: ``Φ`` is convex and increasing in
+``s``, as ``μ`` increases).  At the surface ``P -> 0`` and ``I -> ∞``, but ``μ -> μ(∞)`` (``μ2``
+for the Jop law, Eq. 31) keeps ``Φ ≈ μ2 y s`` finite and the stress ``μ P`` bounded: the
+energy is well defined up to ``y = 0`` (the quadrature points lie inside the elements).
+
+The rough wall (``wall="rough"``, the construction's no-slip limit) is solved as its
+*relaxation*: the energy grows linearly in ``|∇w|`` with slope ``μ(∞) y`` at large shear rate,
+so a no-slip wall can be undercut by a shear layer of vanishing thickness that costs
+``μ(∞) P |w|`` per unit wall length: the no-slip problem's minimiser is that of a Coulomb wall
+with ``μ_w = μ(∞)`` (Temam & Strang's relaxation of linear-growth functionals).  A wall with
+``μ_w >= μ(∞)`` therefore behaves like no slip, and the solver's strong no-slip option
+(``wall="no-slip"``: ``w = 0`` on the wall) converges to the same flow, with the shear layer
+spread over the first row of elements (tests/test_pde.py).  The issue's "slip in a layer a few
+grains thick under the surface, where the wall shear reaches μ2 P" is this layer.
+
+Numerics: P2 triangles on a tensor mesh graded towards the wall and the free surface;
+damped Newton on ``J`` (sparse LU of the Hessian, backtracking line search on ``J``) with a
+Picard (Kačanov) fallback, the lagged-coefficient step, which never increases ``J`` because
+``Φ(sqrt(t))`` is concave in ``t``; continuation in ε from ``EPS_START`` down to ``eps``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+import scipy.sparse.linalg as spla
+from numba import njit
+
+from .. import results as res
+from .._validate import check_number
+from ..rheology import KIND_JOP, KIND_LINEAR, Law, builtin_dmu_I, builtin_mu_I
+
+#: First ε of the continuation (units of sqrt(g/d)); each stage divides it by EPS_FACTOR.
+EPS_START = 0.3
+EPS_FACTOR = 3.0
+#: Newton: stop when the step is below NEWTON_TOL (1 + max|w|) in the max norm.
+NEWTON_TOL = 1e-8
+NEWTON_MAXITER = 60
+#: Armijo constant and the smallest step of the backtracking line search.
+ARMIJO = 1e-4
+MIN_STEP = 1.0 / 64.0
+#: Mesh presets: (elements across, elements in depth, grading exponents towards the wall and
+#: the surface).  Graded nodes ``x = a (1 - (1 - t)^beta)``, ``y = D t^beta`` (plus a linear
+#: part so that the deep part is not too coarse).
+MESHES = {"coarse": (24, 24), "medium": (48, 48), "fine": (96, 96)}
+GRADING_WALL = 2.0
+GRADING_SURFACE = 2.0
+#: Default domain depth over the constant-friction dead-zone depth Λ(tan θ/μs) a (Eq. 14), and
+#: its floor in grains.
+DEPTH_FACTOR = 2.5
+DEPTH_MIN = 20.0
+#: Points of the returned profiles.
+N_PROFILE = 401
+MESSAGES = {
+    "ok": "ok",
+    "newton": "Newton's method (with the Picard fallback) did not converge at eps = {eps:.3g}",
+}
+
+
+# ----------------------------------------------------------------------------- pointwise law
+
+
+@njit(cache=True, error_model="numpy")
+def _mu_antiderivative(I, p):
+    """``M(I) = ∫_0^I μ(I') dI'`` of a built-in law (Jop, Eq. 31; linear)."""
+    if p[0] == KIND_JOP:
+        return p[2] * I - (p[2] - p[1]) * p[3] * math.log1p(I / p[3])
+    return p[1] * I + 0.5 * p[2] * I * I
+
+
+@njit(cache=True, error_model="numpy")
+def pointwise(gx, gy, y, eps, cos_theta, p, k, kxx, kxy, kyy, phi):
+    """Coefficients of the regularised flux at the quadrature points (flat arrays).
+
+    With ``s = sqrt(|g|² + ε²)``, ``b = sqrt(y cos θ)``, ``I = s/b``, ``m = μ(I) y``: the flux
+    is ``k g`` with ``k = m/s`` (also the Picard coefficient), its Jacobian
+    ``k Id + (m_s - k) g gᵀ/s²`` with ``m_s = y μ'(I)/b`` (symmetric positive definite:
+    ``m_s >= 0``), and the energy density ``phi = y b M(I)``.
+    """
+    e2 = eps * eps
+    for i in range(gx.size):
+        s2 = gx[i] * gx[i] + gy[i] * gy[i] + e2
+        s = math.sqrt(s2)
+        b = math.sqrt(y[i] * cos_theta)
+        I = s / b
+        m = builtin_mu_I(I, p) * y[i]
+        m_s = y[i] * builtin_dmu_I(I, p) / b
+        kk = m / s
+        c = (m_s - kk) / s2
+        k[i] = kk
+        kxx[i] = kk + c * gx[i] * gx[i]
+        kxy[i] = c * gx[i] * gy[i]
+        kyy[i] = kk + c * gy[i] * gy[i]
+        phi[i] = y[i] * b * _mu_antiderivative(I, p)
+
+
+# ----------------------------------------------------------------------------- forms
+
+
+def _forms():
+    from skfem import BilinearForm, LinearForm
+
+    @BilinearForm
+    def hess(u, v, w):
+        gu, gv = u.grad, v.grad
+        return (w.kxx * gu[0] * gv[0] + w.kxy * (gu[0] * gv[1] + gu[1] * gv[0])
+                + w.kyy * gu[1] * gv[1])
+
+    @LinearForm
+    def resid(v, w):
+        return w.fx * v.grad[0] + w.fy * v.grad[1]
+
+    @LinearForm
+    def load(v, w):
+        return v
+
+    @BilinearForm
+    def mass(u, v, w):
+        return w.c * u * v
+
+    @LinearForm
+    def wall_resid(v, w):
+        return w.c * v
+
+    return hess, resid, load, mass, wall_resid
+
+
+# ----------------------------------------------------------------------------- mesh
+
+
+def graded_nodes(n, beta):
+    """``n + 1`` nodes on [0, 1], spacing ~ ``t^(beta-1)`` at 0 (half linear, half power)."""
+    t = np.linspace(0.0, 1.0, n + 1)
+    return 0.5 * (t + t**beta)
+
+
+def build_mesh(A, D, n_x, n_y):
+    """Tensor P2 mesh of ``[0, A] x [0, D]`` graded towards the wall ``x = A`` and ``y = 0``."""
+    from skfem import MeshTri
+
+    xs = A * (1.0 - graded_nodes(n_x, GRADING_WALL)[::-1])
+    ys = D * graded_nodes(n_y, GRADING_SURFACE)
+    return MeshTri.init_tensor(xs, ys)
+
+
+# ----------------------------------------------------------------------------- the discrete problem
+
+
+class _Problem:
+    """Assembled pieces of one mesh: bases, quadrature data, Dirichlet dofs, the wall."""
+
+    def __init__(self, A, D, n_x, n_y, tan_theta, cos_theta, p, mu_w, no_slip):
+        from skfem import Basis, ElementTriP2, FacetBasis, asm
+
+        self.A, self.D = A, D
+        self.tan_theta, self.cos_theta, self.p, self.mu_w = tan_theta, cos_theta, p, mu_w
+        self.mesh = build_mesh(A, D, n_x, n_y)
+        self.basis = Basis(self.mesh, ElementTriP2(), intorder=4)
+        self.forms = _forms()
+        self.asm = asm
+        self.y_qp = np.ascontiguousarray(self.basis.global_coordinates().value[1]).ravel()
+        self.dx = self.basis.dx
+        self.f_load = asm(self.forms[2], self.basis)
+        on_wall = lambda x: np.isclose(x[0], A)  # noqa: E731
+        fixed = [self.basis.get_dofs(lambda x: np.isclose(x[1], D)).all()]
+        if no_slip:
+            fixed.append(self.basis.get_dofs(on_wall).all())
+        self.fixed = np.unique(np.concatenate(fixed))
+        self.free = np.setdiff1d(np.arange(self.basis.N), self.fixed)
+        self.wall = None
+        if not no_slip and mu_w > 0.0:
+            self.wall = FacetBasis(self.mesh, ElementTriP2(), intorder=6,
+                                   facets=self.mesh.facets_satisfying(on_wall))
+            self.y_w = self.wall.global_coordinates().value[1]
+        n = self.y_qp.size
+        self._buf = [np.empty(n) for _ in range(5)]
+        self.timing = {"assembly": 0.0, "solve": 0.0}
+        self.n_newton = 0
+        self.n_picard = 0
+
+    @property
+    def n_dofs(self):
+        return self.basis.N
+
+    # --- pointwise data
+    def _local(self, w, eps):
+        u = self.basis.interpolate(w)
+        g = u.grad
+        k, kxx, kxy, kyy, phi = self._buf
+        pointwise(np.ascontiguousarray(g[0]).ravel(), np.ascontiguousarray(g[1]).ravel(),
+                  self.y_qp, eps, self.cos_theta, self.p, k, kxx, kxy, kyy, phi)
+        shp = g[0].shape
+        return u, g, shp
+
+    def _wall_local(self, w, eps):
+        ww = self.wall.interpolate(w).value
+        r = np.sqrt(ww * ww + eps * eps)
+        return ww, r
+
+    def energy(self, w, eps):
+        """``J(w)`` of the regularised problem (per ρ g cos θ d² ... in the reduced units)."""
+        u, g, shp = self._local(w, eps)
+        phi = self._buf[4].reshape(shp)
+        J = float(np.sum(phi * self.dx)) - self.tan_theta * float(self.f_load @ w)
+        if self.wall is not None:
+            _, r = self._wall_local(w, eps)
+            J += self.mu_w * float(np.sum(self.y_w * r * self.wall.dx))
+        return J
+
+    def linearise(self, w, eps, picard=False):
+        """Gradient of J and its Hessian (Newton) or the lagged-coefficient matrix (Picard)."""
+        t0 = time.perf_counter()
+        hess, resid, _, mass, wall_resid = self.forms
+        u, g, shp = self._local(w, eps)
+        k, kxx, kxy, kyy, _ = (b.reshape(shp) for b in self._buf)
+        R = self.asm(resid, self.basis, fx=k * g[0], fy=k * g[1]) - self.tan_theta * self.f_load
+        if picard:
+            K = self.asm(hess, self.basis, kxx=k, kxy=np.zeros_like(k), kyy=k)
+        else:
+            K = self.asm(hess, self.basis, kxx=kxx, kxy=kxy, kyy=kyy)
+        if self.wall is not None:
+            ww, r = self._wall_local(w, eps)
+            c = self.mu_w * self.y_w
+            R = R + self.asm(wall_resid, self.wall, c=c * ww / r)
+            cw = c / r if picard else c * eps * eps / r**3
+            K = K + self.asm(mass, self.wall, c=cw)
+        self.timing["assembly"] += time.perf_counter() - t0
+        return R, K
+
+    def step(self, R, K):
+        t0 = time.perf_counter()
+        I = self.free
+        d = np.zeros_like(R)
+        d[I] = spla.splu(K[I][:, I].tocsc(), permc_spec="MMD_AT_PLUS_A").solve(-R[I])
+        self.timing["solve"] += time.perf_counter() - t0
+        return d
+
+    def newton(self, w, eps):
+        """Minimise J at this ε from ``w``; returns ``(w, converged, iterations)``."""
+        J = self.energy(w, eps)
+        for it in range(1, NEWTON_MAXITER + 1):
+            R, K = self.linearise(w, eps)
+            d = self.step(R, K)
+            w_new, J_new, ok = self._line_search(w, J, d, R, eps)
+            self.n_newton += 1
+            if not ok:
+                # Picard (Kačanov) step: the minimiser of the quadratic majorant of J
+                R, Kp = self.linearise(w, eps, picard=True)
+                d = self.step(R, Kp)
+                w_new, J_new, ok = self._line_search(w, J, d, R, eps)
+                self.n_picard += 1
+                if not ok:
+                    return w, False, it
+            w, J = w_new, J_new
+            if np.max(np.abs(d)) <= NEWTON_TOL * (1.0 + np.max(np.abs(w))):
+                return w, True, it
+        return w, False, NEWTON_MAXITER
+
+    def _line_search(self, w, J, d, R, eps):
+        slope = float(R @ d)
+        if not slope < 0.0:
+            # no descent direction (or already converged to round-off)
+            small = np.max(np.abs(d)) <= NEWTON_TOL * (1.0 + np.max(np.abs(w)))
+            return w, J, bool(small)
+        alpha = 1.0
+        while alpha >= MIN_STEP:
+            w_t = w + alpha * d
+            J_t = self.energy(w_t, eps)
+            if J_t <= J + ARMIJO * alpha * slope:
+                return w_t, J_t, True
+            alpha *= 0.5
+        # round-off floor: the energy cannot resolve the decrease of a tiny step
+        if np.max(np.abs(d)) <= 1e3 * NEWTON_TOL * (1.0 + np.max(np.abs(w))):
+            return w + d, J, True
+        return w, J, False
+
+    # --- outputs
+    def outputs(self, w, eps):
+        """Scalars and profiles (reduced units) of the solution ``w``."""
+        A, D = self.A, self.D
+        mu_s = float(builtin_mu_I(0.0, self.p))
+        u = self.basis.interpolate(w)
+        area_int = float(np.sum(u.value * self.dx))
+        xs = np.linspace(0.0, A, N_PROFILE)
+        ys = D * graded_nodes(N_PROFILE - 1, GRADING_SURFACE)
+        surf = self._values(w, np.vstack([xs, np.zeros_like(xs)]))
+        axis_pts = np.vstack([np.zeros_like(ys), ys])
+        wall_pts = np.vstack([np.full_like(ys, A), ys])
+        axis_w = self._values(w, axis_pts)
+        wall_w = self._values(w, wall_pts)
+        axis_ratio, _ = self._stress_ratio(w, axis_pts, eps)
+        wall_ratio, wall_shear = self._stress_ratio(w, wall_pts, eps)
+        return {
+            "V_max": float(surf[0]), "q": area_int / A,
+            "h_max": _last_crossing(ys, axis_ratio, mu_s),
+            "h_wall": _last_crossing(ys, wall_ratio, mu_s),
+            "w_wall_surface": float(surf[-1]),
+            "surface_x": xs, "surface_w": surf, "profile_h": ys, "profile_w": axis_w,
+            "wall_y": ys, "wall_w": wall_w, "wall_shear_over_P": wall_shear,
+            "axis_stress_ratio": axis_ratio,
+        }
+
+    def _values(self, w, pts):
+        return self.basis.probes(pts) @ w
+
+    def _stress_ratio(self, w, pts, eps):
+        """``|τ|/P`` and the wall shear ``|τ_xz|/P`` at points (from the element holding each)."""
+        gx, gy = _grad_probes(self.basis, pts)
+        gx, gy = gx @ w, gy @ w
+        n = gx.size
+        k, kxx, kxy, kyy, phi = (np.empty(n) for _ in range(5))
+        y = np.maximum(pts[1], 1e-300)
+        pointwise(gx, gy, y, eps, self.cos_theta, self.p, k, kxx, kxy, kyy, phi)
+        s = np.sqrt(gx * gx + gy * gy + eps * eps)
+        mu = k * s / y
+        return mu * np.hypot(gx, gy) / s, mu * np.abs(gx) / s
+
+
+def _grad_probes(basis, pts):
+    """Sparse matrices giving ``∂w/∂x`` and ``∂w/∂y`` at points (cf. ``basis.probes``)."""
+    from scipy.sparse import coo_matrix
+
+    # keep points strictly inside the domain so that the element finder always succeeds
+    cells = basis.mesh.element_finder(mapping=basis.mapping)(*pts)
+    loc = basis.mapping.invF(pts[:, :, np.newaxis], tind=cells)
+    grads = np.array([basis.elem.gbasis(basis.mapping, loc, k, tind=cells)[0].grad
+                      for k in range(basis.Nbfun)])  # (Nbfun, 2, npts, 1)
+    n = pts.shape[1]
+    rows = np.tile(np.arange(n), basis.Nbfun)
+    cols = basis.element_dofs[:, cells].ravel()
+    out = []
+    for c in range(2):
+        out.append(coo_matrix((grads[:, c, :, 0].ravel(), (rows, cols)),
+                              shape=(n, basis.N)).tocsr())
+    return out
+
+
+def _last_crossing(ys, ratio, level):
+    """The deepest depth where ``ratio`` falls through ``level`` (linear interpolation)."""
+    above = np.nonzero(ratio >= level)[0]
+    if above.size == 0:
+        return 0.0
+    i = above[-1]
+    if i + 1 >= ys.size:
+        return float(ys[-1])
+    r0, r1 = ratio[i], ratio[i + 1]
+    return float(ys[i] + (ys[i + 1] - ys[i]) * (r0 - level) / (r0 - r1))
+
+
+# ----------------------------------------------------------------------------- API
+
+
+#: The scalar outputs, in the order of the convergence tables.
+SCALARS = ("h_max", "V_max", "q", "w_wall_surface", "h_wall")
+_WALLS = ("rough", "coulomb")
+_NO_SLIP = ("relaxed", "strong")
+
+
+def _eps_schedule(eps):
+    out = [EPS_START]
+    while out[-1] / EPS_FACTOR > eps * (1.0 + 1e-9):
+        out.append(out[-1] / EPS_FACTOR)
+    if out[-1] > eps * (1.0 + 1e-9):
+        out.append(eps)
+    else:
+        out[-1] = eps
+    return out
+
+
+def _mesh_size(mesh):
+    if isinstance(mesh, str):
+        if mesh not in MESHES:
+            raise ValueError(f"mesh must be one of {tuple(MESHES)} or (n_x, n_y), got {mesh!r}")
+        return MESHES[mesh]
+    try:
+        n_x, n_y = (int(v) for v in mesh)
+    except (TypeError, ValueError):
+        raise ValueError(f"mesh must be one of {tuple(MESHES)} or (n_x, n_y), got {mesh!r}") \
+            from None
+    if n_x < 2 or n_y < 2:
+        raise ValueError(f"mesh needs at least 2 x 2 elements, got {mesh!r}")
+    return n_x, n_y
+
+
+def default_depth(theta_deg, law, half_width):
+    """Default domain depth [m]: ``DEPTH_FACTOR`` times the constant-friction dead-zone depth
+    ``Λ(tan θ/μs) a`` (Eq. 14), the deepest a flowing zone held by the friction μs can reach."""
+    from ..api import lambda_eq14
+
+    R = math.tan(math.radians(theta_deg)) / float(law.tan_range[0])
+    return DEPTH_FACTOR * lambda_eq14(R) * half_width
+
+
+def _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth, no_slip):
+    """Validated, reduced inputs of :func:`solve_pde`."""
+    from ..api import _resolve_law
+
+    theta_deg = check_number("theta_deg", theta_deg, lo=0.0, hi=90.0)
+    a = check_number("half_width", half_width, positive=True)
+    d = check_number("diameter", diameter, positive=True)
+    g = check_number("g", g, positive=True)
+    eps = check_number("eps", eps, positive=True)
+    if eps > EPS_START:
+        raise ValueError(f"eps must be <= {EPS_START}, got {eps!r}")
+    law = _resolve_law(law)
+    if not isinstance(law, Law) or law.params[0] not in (KIND_JOP, KIND_LINEAR) \
+            or law.kernels is not None or type(law).__name__ == "CustomLaw":
+        raise ValueError("the PDE reference supports the built-in laws (JopLaw, LinearLaw)")
+    if wall not in _WALLS:
+        raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
+    if no_slip not in _NO_SLIP:
+        raise ValueError(f"no_slip must be one of {_NO_SLIP}, got {no_slip!r}")
+    if wall == "coulomb":
+        if mu_w is None:
+            raise ValueError("wall='coulomb' needs mu_w, the wall's friction coefficient")
+        mu_w = check_number("mu_w", mu_w, nonneg=True)
+    elif mu_w is not None:
+        raise ValueError("mu_w is the friction of a Coulomb wall: give wall='coulomb'")
+    else:
+        mu_w = float(law.tan_range[1])  # the relaxed no-slip wall: μ(I -> ∞)
+    strong = wall == "rough" and (no_slip == "strong" or not math.isfinite(mu_w))
+    n_x, n_y = _mesh_size(mesh)
+    tan_theta = math.tan(math.radians(theta_deg))
+    if depth is None:
+        lo, hi = law.tan_range
+        depth = default_depth(theta_deg, law, a) if lo < tan_theta < hi else a
+        depth = max(depth, DEPTH_MIN * d)
+    depth = check_number("depth", depth, positive=True)
+    return dict(theta_deg=theta_deg, a=a, d=d, g=g, law=law, wall=wall, mu_w=mu_w,
+                strong=strong, n_x=n_x, n_y=n_y, eps=eps, depth=depth, tan_theta=tan_theta)
+
+
+def _run(s, record=None, schedule=None):
+    """Continuation in ε on one mesh (default schedule ``_eps_schedule(s["eps"])``);
+    ``record(eps, problem, w)`` after every stage."""
+    t0 = time.perf_counter()
+    prob = _Problem(s["a"] / s["d"], s["depth"] / s["d"], s["n_x"], s["n_y"], s["tan_theta"],
+                    math.cos(math.radians(s["theta_deg"])), s["law"].params,
+                    s["mu_w"], s["strong"])
+    t_setup = time.perf_counter() - t0
+    w = np.zeros(prob.n_dofs)
+    stages = []
+    ok = True
+    eps = None
+    for eps in schedule or _eps_schedule(s["eps"]):
+        w, ok, n_it = prob.newton(w, eps)
+        stages.append((eps, n_it))
+        if not ok:
+            break
+        if record is not None:
+            record(eps, prob, w)
+    timing = dict(prob.timing, setup=t_setup, total=time.perf_counter() - t0)
+    return prob, w, ok, eps, stages, timing
+
+
+def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, wall="rough",
+              mu_w=None, mesh="medium", eps=1e-3, depth=None, no_slip="relaxed"):
+    """Steady fully developed μ(I) flow in the channel's cross-section (2D reference solve).
+
+    A reference for the characteristic construction (:func:`granflow_fast.solve_channel`),
+    not the main path; see the module docstring for the problem and the method.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Slope [deg].
+    half_width, diameter, g : float
+        Channel half-width a [m], grain diameter d [m], gravity [m/s²] (as ``solve_channel``).
+    law : JopLaw or LinearLaw, optional
+        Default the Jop law (Eq. 31) with the paper's parameters.
+    wall : {"rough", "coulomb"}
+        ``"rough"``: the no-slip wall (the construction's rough wall, Sect. 4.2.2);
+        ``"coulomb"``: a Coulomb wall of friction ``mu_w`` (sliding where ``τ_w = μ_w P``).
+    mu_w : float, optional
+        Friction coefficient of the Coulomb wall, ``>= 0``.
+    mesh : {"coarse", "medium", "fine"} or (int, int)
+        Elements across the half-width and in depth (P2 triangles, two per cell).
+    eps : float
+        Final regularisation ε of ``|∇w|`` [units of ``sqrt(g/d)``], ``<= EPS_START``.
+    depth : float, optional
+        Domain depth D [m] (``w = 0`` on ``y = D``); default ``DEPTH_FACTOR`` times the
+        constant-friction dead-zone depth (Eq. 14 with μs), at least ``DEPTH_MIN`` grains.
+    no_slip : {"relaxed", "strong"}
+        How the rough wall is imposed: as its relaxation, a wall friction ``μ(I -> ∞) P``
+        (default; exact for the limit, see the module docstring), or strongly, ``w = 0``.
+
+    Returns
+    -------
+    PDEResult
+        ``status`` "ok", "no_steady_flow" (``tan θ`` outside the law's range) or "failed"
+        (Newton's method did not converge; the scalars are NaN).
+    """
+    s = _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth, no_slip)
+    lo, hi = s["law"].tan_range
+    if not lo < s["tan_theta"] < hi:
+        return _result(s, res.NO_STEADY_FLOW,
+                       f"tan(theta) = {s['tan_theta']:.6g} is outside ({lo:.6g}, {hi:.6g}): "
+                       "no steady flow", None, None, [], {})
+    prob, w, ok, eps_last, stages, timing = _run(s)
+    if not ok:
+        return _result(s, res.FAILED, MESSAGES["newton"].format(eps=eps_last), prob, None,
+                       stages, timing)
+    return _result(s, res.OK, "ok", prob, prob.outputs(w, s["eps"]), stages, timing)
+
+
+def _to_si(s, out):
+    """Reduced outputs (units d, sqrt(g d)) to SI."""
+    d, v = s["d"], math.sqrt(s["g"] * s["d"])
+    conv = {"V_max": v, "q": d * v, "h_max": d, "h_wall": d, "w_wall_surface": v,
+            "surface_x": d, "surface_w": v, "profile_h": d, "profile_w": v, "wall_y": d,
+            "wall_w": v, "wall_shear_over_P": 1.0, "axis_stress_ratio": 1.0}
+    return {k: out[k] * conv[k] for k in conv}
+
+
+def _result(s, status, message, prob, out, stages, timing):
+    nan = math.nan
+    kw = dict(status=status, message=message, theta_deg=s["theta_deg"], wall=s["wall"],
+              mu_w=s["mu_w"], strong_no_slip=s["strong"], half_width=s["a"],
+              diameter=s["d"], g=s["g"], depth=s["depth"], eps=s["eps"],
+              mesh=(s["n_x"], s["n_y"]), n_dofs=0 if prob is None else prob.n_dofs,
+              n_newton=0 if prob is None else prob.n_newton,
+              n_picard=0 if prob is None else prob.n_picard,
+              n_continuation=len(stages), timing=dict(timing), law=s["law"])
+    if out is None:
+        return res.PDEResult(V_max=nan, q=nan, h_max=nan, h_wall=nan, w_wall_surface=nan, **kw)
+    si = _to_si(s, out)
+    return res.PDEResult(Q=2.0 * s["a"] * si["q"], **si, **kw)
+
+
+# ----------------------------------------------------------------------------- convergence
+
+
+def _richardson(values, ratio):
+    """Error estimate of the last of three values at parameters in geometric ratio ``ratio``.
+
+    Returns ``(extrapolated, error_bar, order)``: with ``e1 = f2 - f1``, ``e2 = f3 - f2``, the
+    observed order ``p = log(e1/e2)/log(ratio)`` (taken in [0.5, 4]) and the remaining error
+    of ``f3``, ``e2 / (ratio^p - 1)``.  Where the differences do not decrease (no asymptotic
+    range yet), the error bar is the larger of them, with no extrapolation.
+    """
+    f1, f2, f3 = values
+    e1, e2 = f2 - f1, f3 - f2
+    if e2 == 0.0:
+        return f3, abs(e1) * 0.0, math.inf
+    if e1 == 0.0 or e1 * e2 < 0.0 or abs(e2) >= abs(e1):
+        return f3, max(abs(e1), abs(e2)), math.nan
+    p = min(max(math.log(abs(e1 / e2)) / math.log(ratio), 0.5), 4.0)
+    err = e2 / (ratio**p - 1.0)
+    return f3 + err, abs(err), p
+
+
+def convergence_study(theta_deg, *, meshes=("coarse", "medium", "fine"),
+                      eps=(4e-3, 2e-3, 1e-3), **kwargs):
+    """Each output on ``len(meshes)`` meshes × ``len(eps)`` regularisations, with error bars.
+
+    Every mesh runs one continuation through all of ``eps`` (largest first).  The error bar
+    of an output is the sum of two Richardson estimates at the finest mesh and smallest ε:
+    in ε (the last three ε on the finest mesh) and in the mesh (the last three meshes at
+    the smallest ε), each assuming the mesh or ε are refined in a constant ratio.
+
+    Returns
+    -------
+    dict
+        ``values[output][i_mesh][i_eps]`` (SI), ``best`` (finest, smallest ε), ``error``
+        (absolute error bar), ``rel_error``, ``order_eps``, ``order_mesh``, ``extrapolated``,
+        ``meshes``, ``eps``, ``n_dofs``, ``timing`` (per mesh) and ``status``.
+    """
+    eps = sorted((float(e) for e in eps), reverse=True)
+    if len(meshes) < 3 or len(eps) < 3:
+        raise ValueError("the convergence study needs at least 3 meshes and 3 values of eps")
+    values = {k: np.full((len(meshes), len(eps)), np.nan) for k in SCALARS}
+    n_dofs, timing, status = [], [], res.OK
+    for i, m in enumerate(meshes):
+        s = _setup(theta_deg, kwargs.get("half_width", 0.05), kwargs.get("diameter", 0.5e-3),
+                   kwargs.get("g", 9.81), kwargs.get("law"), kwargs.get("wall", "rough"),
+                   kwargs.get("mu_w"), m, eps[-1], kwargs.get("depth"),
+                   kwargs.get("no_slip", "relaxed"))
+        targets = {round(math.log(e), 9): j for j, e in enumerate(eps)}
+        sched = sorted(set(_eps_schedule(eps[0])[:-1] + eps), reverse=True)
+
+        def record(e, prob, w, i=i):
+            j = targets.get(round(math.log(e), 9))
+            if j is not None:
+                si = _to_si(s, prob.outputs(w, e))
+                for k in SCALARS:
+                    values[k][i, j] = si[k]
+
+        prob, _, ok, _, _, t = _run(s, record, sched)
+        n_dofs.append(prob.n_dofs)
+        timing.append(t)
+        if not ok:
+            status = res.FAILED
+    ratio_eps = eps[-2] / eps[-1]
+    sizes = [_mesh_size(m)[0] for m in meshes]
+    ratio_h = sizes[-1] / sizes[-2]
+    out = {"values": values, "meshes": [str(m) for m in meshes], "eps": eps,
+           "n_dofs": n_dofs, "timing": timing, "status": status,
+           "best": {}, "error": {}, "rel_error": {}, "order_eps": {}, "order_mesh": {},
+           "extrapolated": {}}
+    for k in SCALARS:
+        v = values[k]
+        xe, ee, pe = _richardson(v[-1, -3:], ratio_eps)
+        xh, eh, ph = _richardson(v[-3:, -1], ratio_h)
+        best = v[-1, -1]
+        out["best"][k] = best
+        out["error"][k] = ee + eh
+        out["rel_error"][k] = (ee + eh) / abs(best) if best else math.inf
+        out["order_eps"][k], out["order_mesh"][k] = pe, ph
+        out["extrapolated"][k] = best + (xe - best) + (xh - best)
+    return out
+
