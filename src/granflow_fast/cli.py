@@ -528,6 +528,78 @@ def _cmd_figures(ns):
     return 0
 
 
+# ------------------------------------------------------------------ pde
+
+
+def _cmd_pde(ns):
+    """``granflow pde``: the 2D μ(I) reference solve, optionally plotted against the
+    construction."""
+    try:
+        from .reference import pde
+    except ImportError as exc:
+        return _fail(f"granflow pde needs scikit-fem (pip install 'granflow_fast[pde]'): {exc}")
+    mesh = ns.mesh
+    if re.fullmatch(r"\d+x\d+", mesh):
+        mesh = tuple(int(v) for v in mesh.split("x"))
+    try:
+        law = _law_from_ns(ns)
+        r = pde.solve_pde(ns.theta, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
+                          law=law, wall=ns.wall, mu_w=ns.mu_w, mesh=mesh, eps=ns.eps,
+                          depth=ns.depth)
+    except ValueError as exc:
+        return _fail(str(exc))
+    if ns.plot and r.success:
+        from . import api, plotting
+
+        kw = dict(half_width=ns.half_width, diameter=ns.diameter, g=ns.g, law=law)
+        c = api.solve_channel(ns.theta, wall=ns.wall, mu_w=ns.mu_w, **kw)
+        field = api.velocity_field(ns.theta, **kw) if ns.wall == "rough" else None
+        try:
+            plotting.plot_pde_comparison(r, c if c.success else None, ns.plot, field=field)
+        except OSError as exc:
+            return _fail(f"cannot write {ns.plot}: {exc}")
+    wall = r.wall if r.wall != "coulomb" else f"coulomb (mu_w = {r.mu_w:g})"
+    lines = [f"2D mu(I) reference solve, theta = {r.theta_deg:.6g} deg, wall = {wall}, "
+             f"law = {law!r}", f"status: {r.status}" + ("" if r.success else f" ({r.message})")]
+    if r.success:
+        lines += [f"mesh {r.mesh[0]}x{r.mesh[1]} P2 ({r.n_dofs} dofs), eps = {r.eps:g}, "
+                  f"depth D = {r.depth:.6g} m",
+                  f"h_max (axis)          = {r.h_max:.6g} m",
+                  f"V_max (axis, surface) = {r.V_max:.6g} m/s",
+                  f"q (per unit width)    = {r.q:.6g} m^2/s   (Q = {r.Q:.6g} m^3/s)",
+                  f"w at the wall, surface = {r.w_wall_surface:.6g} m/s",
+                  f"h_wall                = {r.h_wall:.6g} m",
+                  f"work: {r.n_continuation} eps stages, {r.n_newton} Newton steps, "
+                  f"{r.n_picard} Picard steps, {r.timing.get('total', 0.0):.1f} s"]
+    _emit(r, ns.json, lines)
+    return 0 if r.status in ("ok", "no_steady_flow") else 1
+
+
+def _add_pde_parser(sub):
+    e = sub.add_parser("pde", help="2D mu(I) reference solve of the cross-section (scikit-fem)")
+    e.add_argument("--theta", type=_finite_float, default=22.6, help="slope in degrees (22.6)")
+    e.add_argument("--wall", choices=["rough", "coulomb"], default="rough",
+                   help="rough (no slip, default) or coulomb (friction --mu-w)")
+    e.add_argument("--mu-w", type=_finite_float, default=None,
+                   help="friction coefficient of a Coulomb wall (with --wall coulomb)")
+    e.add_argument("--mesh", default="medium",
+                   help="coarse, medium (default), fine, or NXxNY elements")
+    e.add_argument("--eps", type=_positive_float, default=1e-4,
+                   help="final regularisation of |grad w| [sqrt(g/d)] (default 1e-4)")
+    e.add_argument("--depth", type=_positive_float, default=None,
+                   help="domain depth D [m] (default: 2.5 x the constant-friction dead zone)")
+    e.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
+    e.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
+    e.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
+    e.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
+    e.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
+    e.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.add_argument("--plot", metavar="FILE",
+                   help="PDE vs construction: iso-velocity lines, surface and axis profiles")
+    e.set_defaults(func=_cmd_pde)
+
+
 # ------------------------------------------------------------------ parser
 
 
@@ -637,6 +709,7 @@ def build_parser():
     g.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
     g.add_argument("--quick", action="store_true", help="coarse sweeps (for tests)")
     g.set_defaults(func=_cmd_figures)
+    _add_pde_parser(sub)
     return p
 
 

@@ -381,3 +381,50 @@ def plot_field_zones(field, path):
         if h.get_color() == "w":
             h.set_color("0.5")
     _save(fig, path)
+
+
+def plot_pde_comparison(pde, construction, path, field=None):
+    """The 2D μ(I) solve (``reference.pde``) against the construction (``solve_channel``).
+
+    Three panels: iso-velocity lines over the half cross-section (the PDE solid; the
+    construction's dashed, from ``api.velocity_field``, when ``field`` is given), the surface
+    velocity ``w(x, 0)`` across the channel, and the axis profile ``w(0, y)``.
+    """
+    a = pde.half_width
+    fig, axs = plt.subplots(1, 3, figsize=(14, 4.2))
+    ax = axs[0]
+    vmax = pde.V_max
+    levels = np.linspace(0.0, vmax, 11)[1:-1]
+    ax.contour(pde.field_x / a, pde.field_y / a, pde.field_w, levels=levels, colors="C0",
+               linewidths=1.0)
+    ax.plot([], [], "C0-", label="PDE")
+    if field is not None:
+        ax.contour(field["x"] / a, field["y"] / a, field["w"], levels=levels, colors="C3",
+                   linestyles="dashed", linewidths=1.0)
+        ax.plot([], [], "C3--", label="construction")
+    ax.set_ylim(max(pde.field_y[-1], pde.h_max * 1.2) / a, 0)
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("x / a")
+    ax.set_ylabel("y / a (depth)")
+    ax.set_title(f"iso-velocity lines, θ = {pde.theta_deg:g}°, {pde.wall} wall")
+    ax.legend(fontsize=8)
+    ax = axs[1]
+    ax.plot(pde.surface_x / a, pde.surface_w, "C0-", label="PDE")
+    if construction is not None and construction.surface_x is not None:
+        ax.plot(construction.surface_x / a, construction.surface_w, "C3--",
+                label="construction")
+    ax.set_xlabel("x / a")
+    ax.set_ylabel("w(x, 0) [m/s]")
+    ax.set_title("surface velocity")
+    ax.legend(fontsize=8)
+    ax = axs[2]
+    ax.plot(pde.profile_w, pde.profile_h / a, "C0-", label="PDE")
+    if construction is not None and construction.profile_h is not None:
+        ax.plot(construction.profile_w, construction.profile_h / a, "C3--",
+                label="construction")
+    ax.set_ylim(max(pde.h_max * 1.3, 1e-12) / a, 0)
+    ax.set_xlabel("w(0, y) [m/s]")
+    ax.set_ylabel("y / a (depth)")
+    ax.set_title("axis profile")
+    ax.legend(fontsize=8)
+    _save(fig, path)

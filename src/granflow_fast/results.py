@@ -180,11 +180,16 @@ class PDEResult:
     SI units as :class:`ChannelResult`: ``V_max`` the surface velocity on the axis, ``q``
     the flux per unit channel width 2a (``Q = 2a q``), ``h_max`` the depth of the flowing
     zone on the axis and ``h_wall`` on the wall (both where ``|τ|/P`` falls through μs),
-    ``w_wall_surface`` the velocity at the top of the wall.  Profiles: ``surface_x``/
+    ``w_wall_surface`` the velocity at the top of the wall.  These five are extrapolated to
+    ε -> 0; ``eps_values`` holds them at ``(4ε, 2ε, ε)``, ``eps_error`` the extrapolation's error
+    estimate (absolute, SI; the mesh's is not included).  Profiles: ``surface_x``/
     ``surface_w`` (``w(x, 0)``), ``profile_h``/``profile_w`` (axis), ``wall_y``/``wall_w``
-    and ``wall_shear_over_P`` (``|τ_xz|/P`` on the wall), ``axis_stress_ratio`` (``|τ|/P``
+    and ``wall_shear_over_P`` (``|τ_xz|/P`` on the wall: the wall term's traction
+    ``μ_w |w|/sqrt(w² + ε²)``, or the bulk's ``μ |∂w/∂x|/s`` for the strong no-slip wall), ``axis_stress_ratio`` (``|τ|/P``
     on the axis).  Work: ``n_newton`` Newton steps, ``n_picard`` Picard fallbacks,
     ``n_continuation`` ε stages, ``timing`` [s] (setup, assembly, solve, total).
+    ``field_x``/``field_y``/``field_w``: ``w`` on a regular grid (``field_w[j, i]`` at
+    ``(field_x[i], field_y[j])``).
     """
 
     status: str
@@ -210,6 +215,8 @@ class PDEResult:
     n_picard: int = 0
     n_continuation: int = 0
     timing: dict = field(repr=False, default_factory=dict)
+    eps_values: dict = field(repr=False, default_factory=dict)
+    eps_error: dict = field(repr=False, default_factory=dict)
     law: object = field(repr=False, default=None)
     surface_x: np.ndarray = field(repr=False, default=None)
     surface_w: np.ndarray = field(repr=False, default=None)
@@ -219,14 +226,20 @@ class PDEResult:
     wall_w: np.ndarray = field(repr=False, default=None)
     wall_shear_over_P: np.ndarray = field(repr=False, default=None)
     axis_stress_ratio: np.ndarray = field(repr=False, default=None)
+    field_x: np.ndarray = field(repr=False, default=None)
+    field_y: np.ndarray = field(repr=False, default=None)
+    field_w: np.ndarray = field(repr=False, default=None)
 
     @property
     def success(self):
         return self.status == OK
 
     def to_dict(self):
-        d = _scalar_dict(self, exclude=("law", "timing"))
-        d["mesh"] = list(self.mesh)
+        d = _scalar_dict(self, exclude=("law", "timing", "eps_values", "eps_error"))
+        d["mesh"] = [int(v) for v in self.mesh]
+        d["n_dofs"] = int(self.n_dofs)
         d["law"] = repr(self.law)
-        d["timing"] = dict(self.timing)
+        d["timing"] = {n: float(v) for n, v in self.timing.items()}
+        d["eps_error"] = {n: float(v) for n, v in self.eps_error.items()}
+        d["eps_values"] = {n: [float(x) for x in v] for n, v in self.eps_values.items()}
         return d

@@ -70,11 +70,14 @@ NEWTON_MAXITER = 60
 ARMIJO = 1e-4
 MIN_STEP = 1.0 / 64.0
 #: Mesh presets: (elements across, elements in depth, grading exponents towards the wall and
-#: the surface).  Graded nodes ``x = a (1 - (1 - t)^beta)``, ``y = D t^beta`` (plus a linear
-#: part so that the deep part is not too coarse).
+#: the surface).  Graded nodes ``x = a (1 - g(1 - t))``, ``y = D g(t)``,
+#: ``g(t) = GRADING_LINEAR t + (1 - GRADING_LINEAR) t^beta``: the first cells at the wall and
+#: the surface are GRADING_LINEAR times the mean size (the slip layer under the surface at the
+#: wall is a few grains thick).
 MESHES = {"coarse": (24, 24), "medium": (48, 48), "fine": (96, 96)}
 GRADING_WALL = 2.0
 GRADING_SURFACE = 2.0
+GRADING_LINEAR = 0.1
 #: Default domain depth over the constant-friction dead-zone depth Λ(tan θ/μs) a (Eq. 14), and
 #: its floor in grains.
 DEPTH_FACTOR = 2.5
@@ -158,19 +161,34 @@ def _forms():
 # ----------------------------------------------------------------------------- mesh
 
 
+def _grading(t, beta):
+    """The node map ``GRADING_LINEAR t + (1 - GRADING_LINEAR) t^beta`` of [0, 1]."""
+    return GRADING_LINEAR * t + (1.0 - GRADING_LINEAR) * t**beta
+
+
 def graded_nodes(n, beta):
-    """``n + 1`` nodes on [0, 1], spacing ~ ``t^(beta-1)`` at 0 (half linear, half power)."""
-    t = np.linspace(0.0, 1.0, n + 1)
-    return 0.5 * (t + t**beta)
+    """``n + 1`` nodes on [0, 1], first spacing ``GRADING_LINEAR/n`` (fine at 0)."""
+    return _grading(np.linspace(0.0, 1.0, n + 1), beta)
 
 
-def build_mesh(A, D, n_x, n_y):
-    """Tensor P2 mesh of ``[0, A] x [0, D]`` graded towards the wall ``x = A`` and ``y = 0``."""
+def build_mesh(A, D, n_x, n_y, L=None):
+    """Tensor P2 mesh of ``[0, A] x [0, D]`` graded towards the wall ``x = A`` and ``y = 0``.
+
+    In depth the nodes are ``L g(j/n_y)``, ``g = graded_nodes``'s map, continued past ``L``
+    with the same law until ``D`` (default ``L = D``): a deeper domain adds rows at the
+    bottom and leaves the upper ones as they are (the geometry test relies on it).
+    """
     from skfem import MeshTri
 
     xs = A * (1.0 - graded_nodes(n_x, GRADING_WALL)[::-1])
-    ys = D * graded_nodes(n_y, GRADING_SURFACE)
-    return MeshTri.init_tensor(xs, ys)
+    L = D if L is None else L
+    j = np.arange(0, 4 * n_y * max(1.0, D / L) + 2)
+    t = j / n_y
+    ys = L * _grading(t, GRADING_SURFACE)
+    ys = ys[ys < D * (1.0 - 1e-9)]
+    if ys.size > 2 and D - ys[-1] < 0.3 * (ys[-1] - ys[-2]):
+        ys = ys[:-1]
+    return MeshTri.init_tensor(xs, np.append(ys, D))
 
 
 # ----------------------------------------------------------------------------- the discrete problem
@@ -179,18 +197,25 @@ def build_mesh(A, D, n_x, n_y):
 class _Problem:
     """Assembled pieces of one mesh: bases, quadrature data, Dirichlet dofs, the wall."""
 
-    def __init__(self, A, D, n_x, n_y, tan_theta, cos_theta, p, mu_w, no_slip):
-        from skfem import Basis, ElementTriP2, FacetBasis, asm
+    def __init__(self, A, D, n_x, n_y, tan_theta, cos_theta, p, mu_w, no_slip, source=None,
+                 L=None):
+        """``source(x, y)``: a body force in place of the constant ``tan θ`` (tests);
+        ``L``: the depth over which the mesh has ``n_y`` rows (default ``D``)."""
+        from skfem import Basis, ElementTriP2, FacetBasis, LinearForm, asm
 
         self.A, self.D = A, D
         self.tan_theta, self.cos_theta, self.p, self.mu_w = tan_theta, cos_theta, p, mu_w
-        self.mesh = build_mesh(A, D, n_x, n_y)
+        self.mesh = build_mesh(A, D, n_x, n_y, L)
         self.basis = Basis(self.mesh, ElementTriP2(), intorder=4)
         self.forms = _forms()
         self.asm = asm
-        self.y_qp = np.ascontiguousarray(self.basis.global_coordinates().value[1]).ravel()
+        self.y_qp = np.ascontiguousarray(np.asarray(self.basis.global_coordinates())[1]).ravel()
         self.dx = self.basis.dx
-        self.f_load = asm(self.forms[2], self.basis)
+        if source is None:
+            self.f_load = asm(self.forms[2], self.basis)
+        else:
+            self.f_load = asm(LinearForm(lambda v, w: source(w.x[0], w.x[1]) * v), self.basis)
+            self.tan_theta = 1.0
         on_wall = lambda x: np.isclose(x[0], A)  # noqa: E731
         fixed = [self.basis.get_dofs(lambda x: np.isclose(x[1], D)).all()]
         if no_slip:
@@ -201,7 +226,7 @@ class _Problem:
         if not no_slip and mu_w > 0.0:
             self.wall = FacetBasis(self.mesh, ElementTriP2(), intorder=6,
                                    facets=self.mesh.facets_satisfying(on_wall))
-            self.y_w = self.wall.global_coordinates().value[1]
+            self.y_w = np.asarray(self.wall.global_coordinates())[1]
         n = self.y_qp.size
         self._buf = [np.empty(n) for _ in range(5)]
         self.timing = {"assembly": 0.0, "solve": 0.0}
@@ -223,7 +248,7 @@ class _Problem:
         return u, g, shp
 
     def _wall_local(self, w, eps):
-        ww = self.wall.interpolate(w).value
+        ww = np.asarray(self.wall.interpolate(w))
         r = np.sqrt(ww * ww + eps * eps)
         return ww, r
 
@@ -310,7 +335,7 @@ class _Problem:
         A, D = self.A, self.D
         mu_s = float(builtin_mu_I(0.0, self.p))
         u = self.basis.interpolate(w)
-        area_int = float(np.sum(u.value * self.dx))
+        area_int = float(np.sum(np.asarray(u) * self.dx))
         xs = np.linspace(0.0, A, N_PROFILE)
         ys = D * graded_nodes(N_PROFILE - 1, GRADING_SURFACE)
         surf = self._values(w, np.vstack([xs, np.zeros_like(xs)]))
@@ -320,6 +345,10 @@ class _Problem:
         wall_w = self._values(w, wall_pts)
         axis_ratio, _ = self._stress_ratio(w, axis_pts, eps)
         wall_ratio, wall_shear = self._stress_ratio(w, wall_pts, eps)
+        if self.wall is not None:
+            # the traction of the (regularised) wall term itself, exact for the discrete
+            # problem; the bulk gradient's normal component is only its weak counterpart
+            wall_shear = self.mu_w * np.abs(wall_w) / np.sqrt(wall_w * wall_w + eps * eps)
         return {
             "V_max": float(surf[0]), "q": area_int / A,
             "h_max": _last_crossing(ys, axis_ratio, mu_s),
@@ -327,8 +356,16 @@ class _Problem:
             "w_wall_surface": float(surf[-1]),
             "surface_x": xs, "surface_w": surf, "profile_h": ys, "profile_w": axis_w,
             "wall_y": ys, "wall_w": wall_w, "wall_shear_over_P": wall_shear,
-            "axis_stress_ratio": axis_ratio,
+            "axis_stress_ratio": axis_ratio, **self._grid(w),
         }
+
+    def _grid(self, w, nx=101, ny=81):
+        """``w`` on a regular grid of the half cross-section (for plots)."""
+        x = np.linspace(0.0, self.A, nx)
+        y = np.linspace(0.0, self.D, ny)
+        X, Y = np.meshgrid(x, y)
+        W = self._values(w, np.vstack([X.ravel(), Y.ravel()])).reshape(ny, nx)
+        return {"field_x": x, "field_y": y, "field_w": W}
 
     def _values(self, w, pts):
         return self.basis.probes(pts) @ w
@@ -412,13 +449,20 @@ def _mesh_size(mesh):
     return n_x, n_y
 
 
-def default_depth(theta_deg, law, half_width):
+def default_depth(theta_deg, law, half_width, wall="rough", mu_w=math.inf):
     """Default domain depth [m]: ``DEPTH_FACTOR`` times the constant-friction dead-zone depth
-    ``Λ(tan θ/μs) a`` (Eq. 14), the deepest a flowing zone held by the friction μs can reach."""
+    ``Λ(tan θ/μs) a`` (Eq. 14); the construction's ``h_max`` is 1.6–1.7 times it at every
+    slope (docs/paper-notes.md §9).  A weak Coulomb wall carries the excess of the driving
+    force over the heap's friction, ``tan θ - μs ≈ μ_w h/(2a)`` (§10): at least
+    ``DEPTH_FACTOR`` times that depth."""
     from ..api import lambda_eq14
 
-    R = math.tan(math.radians(theta_deg)) / float(law.tan_range[0])
-    return DEPTH_FACTOR * lambda_eq14(R) * half_width
+    t = math.tan(math.radians(theta_deg))
+    mu_s = float(law.tan_range[0])
+    D = DEPTH_FACTOR * lambda_eq14(t / mu_s) * half_width
+    if wall == "coulomb" and mu_w > 0.0:
+        D = max(D, DEPTH_FACTOR * (t - mu_s) * 2.0 * half_width / mu_w)
+    return D
 
 
 def _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth, no_slip):
@@ -451,13 +495,14 @@ def _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth
     strong = wall == "rough" and (no_slip == "strong" or not math.isfinite(mu_w))
     n_x, n_y = _mesh_size(mesh)
     tan_theta = math.tan(math.radians(theta_deg))
-    if depth is None:
-        lo, hi = law.tan_range
-        depth = default_depth(theta_deg, law, a) if lo < tan_theta < hi else a
-        depth = max(depth, DEPTH_MIN * d)
-    depth = check_number("depth", depth, positive=True)
+    lo, hi = law.tan_range
+    mesh_depth = default_depth(theta_deg, law, a, wall, mu_w) if lo < tan_theta < hi else a
+    mesh_depth = max(mesh_depth, DEPTH_MIN * d)
+    depth = mesh_depth if depth is None else check_number("depth", depth, positive=True)
+    mesh_depth = min(mesh_depth, depth)  # n_y rows over the default depth, or the domain
     return dict(theta_deg=theta_deg, a=a, d=d, g=g, law=law, wall=wall, mu_w=mu_w,
-                strong=strong, n_x=n_x, n_y=n_y, eps=eps, depth=depth, tan_theta=tan_theta)
+                strong=strong, n_x=n_x, n_y=n_y, eps=eps, depth=depth, tan_theta=tan_theta,
+                mesh_depth=mesh_depth)
 
 
 def _run(s, record=None, schedule=None):
@@ -466,7 +511,7 @@ def _run(s, record=None, schedule=None):
     t0 = time.perf_counter()
     prob = _Problem(s["a"] / s["d"], s["depth"] / s["d"], s["n_x"], s["n_y"], s["tan_theta"],
                     math.cos(math.radians(s["theta_deg"])), s["law"].params,
-                    s["mu_w"], s["strong"])
+                    s["mu_w"], s["strong"], L=s["mesh_depth"] / s["d"])
     t_setup = time.perf_counter() - t0
     w = np.zeros(prob.n_dofs)
     stages = []
@@ -518,7 +563,12 @@ def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, 
     -------
     PDEResult
         ``status`` "ok", "no_steady_flow" (``tan θ`` outside the law's range) or "failed"
-        (Newton's method did not converge; the scalars are NaN).
+        (Newton's method did not converge; the scalars are NaN).  The scalars are
+        extrapolated to ε -> 0 from the continuation's last stages ``4ε, 2ε, ε`` (their error
+        is linear in ε: ``f = 2 f(ε) - f(2ε)``); ``eps_error`` is the change of that
+        extrapolation from the pair ``(4ε, 2ε)`` to ``(2ε, ε)``, ``eps_values`` the values at
+        ``(4ε, 2ε, ε)``.
+        The mesh error is not included: see :func:`convergence_study`.
     """
     s = _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth, no_slip)
     lo, hi = s["law"].tan_range
@@ -526,11 +576,20 @@ def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, 
         return _result(s, res.NO_STEADY_FLOW,
                        f"tan(theta) = {s['tan_theta']:.6g} is outside ({lo:.6g}, {hi:.6g}): "
                        "no steady flow", None, None, [], {})
-    prob, w, ok, eps_last, stages, timing = _run(s)
+    e = s["eps"]
+    sched = _eps_schedule(4.0 * e) + [2.0 * e, e]
+    tail = {}
+
+    def record(eps, prob, w):
+        if eps <= 4.0 * e * (1.0 + 1e-9):
+            tail[eps] = _to_si(s, prob.outputs(w, eps))
+
+    prob, w, ok, eps_last, stages, timing = _run(s, record, sched)
     if not ok:
         return _result(s, res.FAILED, MESSAGES["newton"].format(eps=eps_last), prob, None,
                        stages, timing)
-    return _result(s, res.OK, "ok", prob, prob.outputs(w, s["eps"]), stages, timing)
+    return _result(s, res.OK, "ok", prob, [tail[k] for k in sorted(tail, reverse=True)],
+                   stages, timing)
 
 
 def _to_si(s, out):
@@ -538,11 +597,18 @@ def _to_si(s, out):
     d, v = s["d"], math.sqrt(s["g"] * s["d"])
     conv = {"V_max": v, "q": d * v, "h_max": d, "h_wall": d, "w_wall_surface": v,
             "surface_x": d, "surface_w": v, "profile_h": d, "profile_w": v, "wall_y": d,
-            "wall_w": v, "wall_shear_over_P": 1.0, "axis_stress_ratio": 1.0}
+            "wall_w": v, "wall_shear_over_P": 1.0, "axis_stress_ratio": 1.0, "field_x": d,
+            "field_y": d, "field_w": v}
     return {k: out[k] * conv[k] for k in conv}
 
 
-def _result(s, status, message, prob, out, stages, timing):
+def _extrapolate_eps(f1, f2, f3):
+    """Linear Richardson extrapolation in ε of values at ``4ε, 2ε, ε``, and its change."""
+    x23 = 2.0 * f3 - f2
+    return x23, abs(x23 - (2.0 * f2 - f1))
+
+
+def _result(s, status, message, prob, tail, stages, timing):
     nan = math.nan
     kw = dict(status=status, message=message, theta_deg=s["theta_deg"], wall=s["wall"],
               mu_w=s["mu_w"], strong_no_slip=s["strong"], half_width=s["a"],
@@ -551,10 +617,14 @@ def _result(s, status, message, prob, out, stages, timing):
               n_newton=0 if prob is None else prob.n_newton,
               n_picard=0 if prob is None else prob.n_picard,
               n_continuation=len(stages), timing=dict(timing), law=s["law"])
-    if out is None:
+    if tail is None:
         return res.PDEResult(V_max=nan, q=nan, h_max=nan, h_wall=nan, w_wall_surface=nan, **kw)
-    si = _to_si(s, out)
-    return res.PDEResult(Q=2.0 * s["a"] * si["q"], **si, **kw)
+    si = dict(tail[-1])
+    vals, err = {}, {}
+    for k in SCALARS:
+        vals[k] = tuple(float(o[k]) for o in tail)
+        si[k], err[k] = _extrapolate_eps(*vals[k])
+    return res.PDEResult(Q=2.0 * s["a"] * si["q"], eps_values=vals, eps_error=err, **si, **kw)
 
 
 # ----------------------------------------------------------------------------- convergence
@@ -579,63 +649,46 @@ def _richardson(values, ratio):
     return f3 + err, abs(err), p
 
 
-def convergence_study(theta_deg, *, meshes=("coarse", "medium", "fine"),
-                      eps=(4e-3, 2e-3, 1e-3), **kwargs):
-    """Each output on ``len(meshes)`` meshes × ``len(eps)`` regularisations, with error bars.
+def convergence_study(theta_deg, *, meshes=("coarse", "medium", "fine"), eps=1e-4, **kwargs):
+    """Each output on ``len(meshes) >= 3`` meshes × the regularisations ``4ε, 2ε, ε``.
 
-    Every mesh runs one continuation through all of ``eps`` (largest first).  The error bar
-    of an output is the sum of two Richardson estimates at the finest mesh and smallest ε:
-    in ε (the last three ε on the finest mesh) and in the mesh (the last three meshes at
-    the smallest ε), each assuming the mesh or ε are refined in a constant ratio.
+    One :func:`solve_pde` per mesh (its continuation passes through the three ε).  Per
+    output: the value extrapolated to ε -> 0 on the finest mesh, with the error bar
+    ``eps_error + mesh_error``: ``eps_error`` that of :func:`solve_pde` (finest mesh),
+    ``mesh_error`` the Richardson estimate of the finest mesh's remaining error from the
+    ε-extrapolated values of the last three meshes (observed order; see
+    :func:`_richardson`).
 
     Returns
     -------
     dict
-        ``values[output][i_mesh][i_eps]`` (SI), ``best`` (finest, smallest ε), ``error``
-        (absolute error bar), ``rel_error``, ``order_eps``, ``order_mesh``, ``extrapolated``,
-        ``meshes``, ``eps``, ``n_dofs``, ``timing`` (per mesh) and ``status``.
+        ``values[output]`` (shape ``(n_meshes, 3)``, SI, at ``4ε, 2ε, ε``),
+        ``extrapolated[output]`` (shape ``(n_meshes,)``, ε -> 0 per mesh), ``best``, ``error``,
+        ``rel_error``, ``eps_error``, ``mesh_error``, ``order_mesh``, ``meshes``, ``eps``,
+        ``n_dofs``, ``timing`` (per mesh), ``results`` and ``status``.
     """
-    eps = sorted((float(e) for e in eps), reverse=True)
-    if len(meshes) < 3 or len(eps) < 3:
-        raise ValueError("the convergence study needs at least 3 meshes and 3 values of eps")
-    values = {k: np.full((len(meshes), len(eps)), np.nan) for k in SCALARS}
-    n_dofs, timing, status = [], [], res.OK
-    for i, m in enumerate(meshes):
-        s = _setup(theta_deg, kwargs.get("half_width", 0.05), kwargs.get("diameter", 0.5e-3),
-                   kwargs.get("g", 9.81), kwargs.get("law"), kwargs.get("wall", "rough"),
-                   kwargs.get("mu_w"), m, eps[-1], kwargs.get("depth"),
-                   kwargs.get("no_slip", "relaxed"))
-        targets = {round(math.log(e), 9): j for j, e in enumerate(eps)}
-        sched = sorted(set(_eps_schedule(eps[0])[:-1] + eps), reverse=True)
-
-        def record(e, prob, w, i=i):
-            j = targets.get(round(math.log(e), 9))
-            if j is not None:
-                si = _to_si(s, prob.outputs(w, e))
-                for k in SCALARS:
-                    values[k][i, j] = si[k]
-
-        prob, _, ok, _, _, t = _run(s, record, sched)
-        n_dofs.append(prob.n_dofs)
-        timing.append(t)
-        if not ok:
-            status = res.FAILED
-    ratio_eps = eps[-2] / eps[-1]
-    sizes = [_mesh_size(m)[0] for m in meshes]
-    ratio_h = sizes[-1] / sizes[-2]
-    out = {"values": values, "meshes": [str(m) for m in meshes], "eps": eps,
-           "n_dofs": n_dofs, "timing": timing, "status": status,
-           "best": {}, "error": {}, "rel_error": {}, "order_eps": {}, "order_mesh": {},
-           "extrapolated": {}}
+    if len(meshes) < 3:
+        raise ValueError("the convergence study needs at least 3 meshes")
+    sizes = [_mesh_size(m) for m in meshes]
+    results = [solve_pde(theta_deg, mesh=m, eps=eps, **kwargs) for m in meshes]
+    status = res.OK if all(r.success for r in results) else res.FAILED
+    out = {"meshes": [f"{nx}x{ny}" for nx, ny in sizes], "eps": [4.0 * eps, 2.0 * eps, eps],
+           "n_dofs": [int(r.n_dofs) for r in results], "timing": [r.timing for r in results],
+           "status": status, "results": results, "values": {}, "extrapolated": {},
+           "best": {}, "error": {}, "rel_error": {}, "eps_error": {}, "mesh_error": {},
+           "order_mesh": {}}
+    if status != res.OK:
+        return out
+    ratio_h = sizes[-1][0] / sizes[-2][0]
     for k in SCALARS:
-        v = values[k]
-        xe, ee, pe = _richardson(v[-1, -3:], ratio_eps)
-        xh, eh, ph = _richardson(v[-3:, -1], ratio_h)
-        best = v[-1, -1]
+        ext = np.array([getattr(r, k) for r in results])
+        _, e_h, p_h = _richardson(ext[-3:], ratio_h)
+        best = float(ext[-1])
+        e_eps = results[-1].eps_error[k]
+        out["values"][k] = np.array([r.eps_values[k] for r in results])
+        out["extrapolated"][k] = ext
         out["best"][k] = best
-        out["error"][k] = ee + eh
-        out["rel_error"][k] = (ee + eh) / abs(best) if best else math.inf
-        out["order_eps"][k], out["order_mesh"][k] = pe, ph
-        out["extrapolated"][k] = best + (xe - best) + (xh - best)
+        out["eps_error"][k], out["mesh_error"][k], out["order_mesh"][k] = e_eps, e_h, p_h
+        out["error"][k] = e_eps + e_h
+        out["rel_error"][k] = (e_eps + e_h) / abs(best) if best else math.inf
     return out
-
