@@ -61,10 +61,20 @@ from .._validate import check_number
 from ..rheology import KIND_JOP, KIND_LINEAR, Law, builtin_dmu_I, builtin_mu_I
 
 #: First ε of the continuation (units of sqrt(g/d)); each stage divides it by EPS_FACTOR.
-EPS_START = 0.3
+#: A longer continuation (from 0.3) costs three times the Newton steps for the same answer:
+#: the damped Newton method converges from w = 0 at any ε, so the continuation only needs to
+#: supply the stages 4ε, 2ε, ε of the extrapolation and a start that is not too far.
+EPS_START = 3e-3
 EPS_FACTOR = 3.0
-#: Newton: stop when the step is below NEWTON_TOL (1 + max|w|) in the max norm.
+#: The largest ε accepted.
+EPS_MAX = 0.3
+#: Newton: stop when the step is below NEWTON_TOL (1 + max|w|) in the max norm (the stages
+#: whose outputs are kept; the continuation's other stages stop at NEWTON_TOL_PATH).
 NEWTON_TOL = 1e-8
+NEWTON_TOL_PATH = 1e-5
+#: Range of the observed order of the ε-error taken by the extrapolation.
+EPS_ORDER_MIN = 0.25
+EPS_ORDER_MAX = 2.0
 NEWTON_MAXITER = 60
 #: Armijo constant and the smallest step of the backtracking line search.
 ARMIJO = 1e-4
@@ -290,7 +300,7 @@ class _Problem:
         self.timing["solve"] += time.perf_counter() - t0
         return d
 
-    def newton(self, w, eps):
+    def newton(self, w, eps, tol=NEWTON_TOL):
         """Minimise J at this ε from ``w``; returns ``(w, converged, iterations)``."""
         J = self.energy(w, eps)
         for it in range(1, NEWTON_MAXITER + 1):
@@ -307,7 +317,7 @@ class _Problem:
                 if not ok:
                     return w, False, it
             w, J = w_new, J_new
-            if np.max(np.abs(d)) <= NEWTON_TOL * (1.0 + np.max(np.abs(w))):
+            if np.max(np.abs(d)) <= tol * (1.0 + np.max(np.abs(w))):
                 return w, True, it
         return w, False, NEWTON_MAXITER
 
@@ -368,11 +378,20 @@ class _Problem:
         return {"field_x": x, "field_y": y, "field_w": W}
 
     def _values(self, w, pts):
-        return self.basis.probes(pts) @ w
+        return self._probe(pts, "values") @ w
+
+    def _probe(self, pts, kind):
+        """The probe matrices of a point set, built once (the element search is the cost)."""
+        key = (kind, pts.shape, pts.tobytes())
+        cache = self.__dict__.setdefault("_probes", {})
+        if key not in cache:
+            cache[key] = (self.basis.probes(pts).tocsr() if kind == "values"
+                          else _grad_probes(self.basis, pts))
+        return cache[key]
 
     def _stress_ratio(self, w, pts, eps):
         """``|τ|/P`` and the wall shear ``|τ_xz|/P`` at points (from the element holding each)."""
-        gx, gy = _grad_probes(self.basis, pts)
+        gx, gy = self._probe(pts, "grad")
         gx, gy = gx @ w, gy @ w
         n = gx.size
         k, kxx, kxy, kyy, phi = (np.empty(n) for _ in range(5))
@@ -424,13 +443,12 @@ _NO_SLIP = ("relaxed", "strong")
 
 
 def _eps_schedule(eps):
-    out = [EPS_START]
+    """``max(EPS_START, eps)``, divided by EPS_FACTOR down to ``eps`` (the last stage)."""
+    out = [max(EPS_START, eps)]
     while out[-1] / EPS_FACTOR > eps * (1.0 + 1e-9):
         out.append(out[-1] / EPS_FACTOR)
     if out[-1] > eps * (1.0 + 1e-9):
         out.append(eps)
-    else:
-        out[-1] = eps
     return out
 
 
@@ -474,8 +492,8 @@ def _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth
     d = check_number("diameter", diameter, positive=True)
     g = check_number("g", g, positive=True)
     eps = check_number("eps", eps, positive=True)
-    if eps > EPS_START:
-        raise ValueError(f"eps must be <= {EPS_START}, got {eps!r}")
+    if eps > EPS_MAX:
+        raise ValueError(f"eps must be <= {EPS_MAX}, got {eps!r}")
     law = _resolve_law(law)
     if not isinstance(law, Law) or law.params[0] not in (KIND_JOP, KIND_LINEAR) \
             or law.kernels is not None or type(law).__name__ == "CustomLaw":
@@ -517,8 +535,10 @@ def _run(s, record=None, schedule=None):
     stages = []
     ok = True
     eps = None
-    for eps in schedule or _eps_schedule(s["eps"]):
-        w, ok, n_it = prob.newton(w, eps)
+    schedule = schedule or _eps_schedule(s["eps"])
+    for i, eps in enumerate(schedule):
+        tol = NEWTON_TOL if i >= len(schedule) - 3 else NEWTON_TOL_PATH
+        w, ok, n_it = prob.newton(w, eps, tol)
         stages.append((eps, n_it))
         if not ok:
             break
@@ -529,7 +549,7 @@ def _run(s, record=None, schedule=None):
 
 
 def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, wall="rough",
-              mu_w=None, mesh="medium", eps=1e-3, depth=None, no_slip="relaxed"):
+              mu_w=None, mesh="medium", eps=1e-4, depth=None, no_slip="relaxed"):
     """Steady fully developed μ(I) flow in the channel's cross-section (2D reference solve).
 
     A reference for the characteristic construction (:func:`granflow_fast.solve_channel`),
@@ -551,7 +571,7 @@ def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, 
     mesh : {"coarse", "medium", "fine"} or (int, int)
         Elements across the half-width and in depth (P2 triangles, two per cell).
     eps : float
-        Final regularisation ε of ``|∇w|`` [units of ``sqrt(g/d)``], ``<= EPS_START``.
+        Final regularisation ε of ``|∇w|`` [units of ``sqrt(g/d)``], ``<= EPS_MAX``.
     depth : float, optional
         Domain depth D [m] (``w = 0`` on ``y = D``); default ``DEPTH_FACTOR`` times the
         constant-friction dead-zone depth (Eq. 14 with μs), at least ``DEPTH_MIN`` grains.
@@ -577,7 +597,7 @@ def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, 
                        f"tan(theta) = {s['tan_theta']:.6g} is outside ({lo:.6g}, {hi:.6g}): "
                        "no steady flow", None, None, [], {})
     e = s["eps"]
-    sched = _eps_schedule(4.0 * e) + [2.0 * e, e]
+    sched = _eps_schedule(4.0 * e)[:-1] + [4.0 * e, 2.0 * e, e]
     tail = {}
 
     def record(eps, prob, w):
@@ -603,9 +623,24 @@ def _to_si(s, out):
 
 
 def _extrapolate_eps(f1, f2, f3):
-    """Linear Richardson extrapolation in ε of values at ``4ε, 2ε, ε``, and its change."""
-    x23 = 2.0 * f3 - f2
-    return x23, abs(x23 - (2.0 * f2 - f1))
+    """Richardson extrapolation to ε -> 0 of values at ``4ε, 2ε, ε``, and its error bar.
+
+    The order ``p`` is observed (``2^p = (f2 - f1)/(f3 - f2)``, taken in
+    ``[EPS_ORDER_MIN, EPS_ORDER_MAX]``): ``V_max`` and ``q`` converge like ε, the depths
+    defined by the stress ratio like about ε^(1/2).  The error bar is the larger of the change
+    of the linear (``p = 1``) extrapolation between the pairs ``(4ε, 2ε)`` and ``(2ε, ε)`` and
+    the difference between the order-``p`` and the linear extrapolation.  Where the
+    differences do not shrink, no extrapolation: ``f3``, with the larger difference as bar.
+    """
+    e1, e2 = f2 - f1, f3 - f2
+    x23, x12 = 2.0 * f3 - f2, 2.0 * f2 - f1
+    if e2 == 0.0:
+        return f3, abs(x23 - x12)
+    if e1 * e2 <= 0.0 or abs(e2) >= abs(e1):
+        return f3, max(abs(e1), abs(e2))
+    p = min(max(math.log2(e1 / e2), EPS_ORDER_MIN), EPS_ORDER_MAX)
+    xp = f3 + e2 / (2.0**p - 1.0)
+    return xp, max(abs(x23 - x12), abs(xp - x23))
 
 
 def _result(s, status, message, prob, tail, stages, timing):
