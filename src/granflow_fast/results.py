@@ -179,7 +179,10 @@ class PDEResult:
 
     SI units as :class:`ChannelResult`: ``V_max`` the surface velocity on the axis, ``q``
     the flux per unit channel width 2a (``Q = 2a q``), ``h_max`` the depth of the flowing
-    zone on the axis and ``h_wall`` on the wall (both where ``|τ|/P`` falls through μs),
+    zone on the axis (where ``|τ|/P`` falls through μs), ``h_wall`` the depth of the layer
+    that slides along the wall (where the wall velocity falls through ``10 ε``; 0 for the
+    strong no-slip wall; in the construction the flowing zone meets the wall, and the wall
+    slides, down to the same depth: in the PDE the two differ, docs/model-accuracy.md),
     ``w_wall_surface`` the velocity at the top of the wall.  These five are extrapolated to
     ε -> 0; ``eps_values`` holds them at ``(4ε, 2ε, ε)``, ``eps_error`` the extrapolation's error
     estimate (absolute, SI; the mesh's is not included).  Profiles: ``surface_x``/

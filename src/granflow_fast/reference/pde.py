@@ -92,6 +92,10 @@ GRADING_LINEAR = 0.1
 #: its floor in grains.
 DEPTH_FACTOR = 2.5
 DEPTH_MIN = 20.0
+#: The wall slides where its velocity exceeds SLIDE_FACTOR ε (its traction is then within
+#: 0.5 % of μ_w P; where it holds, the regularised wall creeps at w ~ ε): h_wall, the depth of
+#: the sliding layer, is where the wall velocity falls through that level.
+SLIDE_FACTOR = 10.0
 #: Points of the returned profiles.
 N_PROFILE = 401
 MESSAGES = {
@@ -362,7 +366,7 @@ class _Problem:
         return {
             "V_max": float(surf[0]), "q": area_int / A,
             "h_max": _last_crossing(ys, axis_ratio, mu_s),
-            "h_wall": _last_crossing(ys, wall_ratio, mu_s),
+            "h_wall": _last_crossing(ys, wall_w, SLIDE_FACTOR * eps),
             "w_wall_surface": float(surf[-1]),
             "surface_x": xs, "surface_w": surf, "profile_h": ys, "profile_w": axis_w,
             "wall_y": ys, "wall_w": wall_w, "wall_shear_over_P": wall_shear,
