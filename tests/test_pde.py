@@ -169,9 +169,14 @@ def test_flowing_depth_independent_of_the_domain_depth(rough):
     deep = pde.solve_pde(THETA, half_width=A_SMALL, mesh=MESH, eps=EPS, depth=1.5 * rough.depth)
     assert deep.success
     assert deep.n_dofs > rough.n_dofs
-    for k in ("V_max", "q", "h_max", "w_wall_surface"):
+    for k in ("V_max", "q", "w_wall_surface"):
         assert getattr(deep, k) == pytest.approx(getattr(rough, k), rel=1e-3), k
+    # the depths converge in ε like ε^(1/2): their extrapolation is the less accurate
+    assert deep.h_max == pytest.approx(rough.h_max, rel=5e-3)
+    assert deep.h_wall == pytest.approx(rough.h_wall, rel=3e-2)
     assert rough.h_max < 0.8 * rough.depth
+    # at finite ε the static heap creeps, more in a deeper domain: only the limit agrees
+    assert deep.eps_values["q"][-1] > rough.eps_values["q"][-1] * (1 + 1e-2)
 
 
 def test_weak_coulomb_wall_slides_more(rough):
@@ -182,10 +187,7 @@ def test_weak_coulomb_wall_slides_more(rough):
     assert c.w_wall_surface > rough.w_wall_surface
     assert c.V_max > rough.V_max and c.q > rough.q and c.h_max > rough.h_max
     # the wall slides deeper down than the rough wall (which holds below a thin layer)
-    def sliding_depth(r):
-        return r.wall_y[np.nonzero(r.wall_w > 1e-2 * r.V_max)[0][-1]]
-
-    assert sliding_depth(c) > 2 * sliding_depth(rough)
+    assert c.h_wall > 2 * rough.h_wall > 0
 
 
 # ----------------------------------------------------------------------------- API
