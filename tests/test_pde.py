@@ -147,6 +147,7 @@ def test_wide_channel_is_the_1d_layer():
     assert r.h_max == pytest.approx(D, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_coulomb_wall_above_mu2_is_no_slip(rough):
     """μ_w >= μ2 = μ(I -> ∞) is the no-slip wall: the strong condition w = 0, the relaxed one
     (wall friction μ2, the default) and a Coulomb wall of friction 2 give the same flow."""
@@ -163,6 +164,7 @@ def test_coulomb_wall_above_mu2_is_no_slip(rough):
     assert coulomb.w_wall_surface < 1e-3 * rough.V_max
 
 
+@pytest.mark.slow
 def test_flowing_depth_independent_of_the_domain_depth(rough):
     """A deeper domain (the same mesh above, more rows below) leaves the flow unchanged: the
     bottom lies in the static heap."""
@@ -179,6 +181,7 @@ def test_flowing_depth_independent_of_the_domain_depth(rough):
     assert deep.eps_values["q"][-1] > rough.eps_values["q"][-1] * (1 + 1e-2)
 
 
+@pytest.mark.slow
 def test_weak_coulomb_wall_slides_more(rough):
     """μ_w < μs: the wall slides at every depth of the flowing zone, faster than the rough
     wall's, and the flow is deeper and faster (as in the construction, docs/paper-notes.md §10)."""
@@ -253,3 +256,12 @@ def test_cli_pde_bad_input_exits_2(argv, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err
+
+
+def test_plot_pde_comparison(rough, tmp_path):
+    """The comparison figure draws from a PDE result alone (no construction given)."""
+    from granflow_fast import plotting
+
+    out = tmp_path / "pde.png"
+    plotting.plot_pde_comparison(rough, None, out)
+    assert out.stat().st_size > 10_000

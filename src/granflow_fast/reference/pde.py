@@ -695,7 +695,7 @@ def convergence_study(theta_deg, *, meshes=("coarse", "medium", "fine"), eps=1e-
     output: the value extrapolated to ε -> 0 on the finest mesh, with the error bar
     ``eps_error + mesh_error``: ``eps_error`` that of :func:`solve_pde` (finest mesh),
     ``mesh_error`` the Richardson estimate of the finest mesh's remaining error from the
-    ε-extrapolated values of the last three meshes (observed order; see
+    values of the last three meshes at the smallest ε (observed order; see
     :func:`_richardson`).
 
     Returns
@@ -721,7 +721,9 @@ def convergence_study(theta_deg, *, meshes=("coarse", "medium", "fine"), eps=1e-
     ratio_h = sizes[-1][0] / sizes[-2][0]
     for k in SCALARS:
         ext = np.array([getattr(r, k) for r in results])
-        _, e_h, p_h = _richardson(ext[-3:], ratio_h)
+        # the mesh error at fixed ε (the extrapolation in ε adds its own noise per mesh)
+        _, e_h, p_h = _richardson(np.array([r.eps_values[k][-1] for r in results])[-3:],
+                                  ratio_h)
         best = float(ext[-1])
         e_eps = results[-1].eps_error[k]
         out["values"][k] = np.array([r.eps_values[k] for r in results])
