@@ -265,3 +265,14 @@ def test_plot_pde_comparison(rough, tmp_path):
     out = tmp_path / "pde.png"
     plotting.plot_pde_comparison(rough, None, out)
     assert out.stat().st_size > 10_000
+
+
+def test_cli_pde_without_scikit_fem_exits_2(monkeypatch, capsys):
+    """Without scikit-fem (not a dependency of the main path): exit 2 and one line naming
+    the extra to install."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "skfem", None)
+    assert cli.main(["pde", "--mesh", "4x4"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "granflow_fast[pde]" in err

@@ -534,10 +534,8 @@ def _cmd_figures(ns):
 def _cmd_pde(ns):
     """``granflow pde``: the 2D μ(I) reference solve, optionally plotted against the
     construction."""
-    try:
-        from .reference import pde
-    except ImportError as exc:
-        return _fail(f"granflow pde needs scikit-fem (pip install 'granflow_fast[pde]'): {exc}")
+    from .reference import pde
+
     mesh = ns.mesh
     if re.fullmatch(r"\d+x\d+", mesh):
         mesh = tuple(int(v) for v in mesh.split("x"))
@@ -546,7 +544,7 @@ def _cmd_pde(ns):
         r = pde.solve_pde(ns.theta, half_width=ns.half_width, diameter=ns.diameter, g=ns.g,
                           law=law, wall=ns.wall, mu_w=ns.mu_w, mesh=mesh, eps=ns.eps,
                           depth=ns.depth)
-    except ValueError as exc:
+    except (ValueError, ImportError) as exc:
         return _fail(str(exc))
     if ns.plot and r.success:
         from . import api, plotting

@@ -595,6 +595,7 @@ def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, 
         The mesh error is not included: see :func:`convergence_study`.
     """
     s = _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth, no_slip)
+    _require_skfem()
     lo, hi = s["law"].tan_range
     if not lo < s["tan_theta"] < hi:
         return _result(s, res.NO_STEADY_FLOW,
@@ -614,6 +615,14 @@ def solve_pde(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=None, 
                        stages, timing)
     return _result(s, res.OK, "ok", prob, [tail[k] for k in sorted(tail, reverse=True)],
                    stages, timing)
+
+
+def _require_skfem():
+    try:
+        import skfem  # noqa: F401
+    except ImportError as exc:
+        raise ImportError("the PDE reference needs scikit-fem: "
+                          "pip install 'granflow_fast[pde]'") from exc
 
 
 def _to_si(s, out):
