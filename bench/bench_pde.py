@@ -152,7 +152,7 @@ def speed(repeats=3):
             ["assembly (residual, Hessian, wall terms)", f"{t['assembly']:.1f} s"],
             ["sparse LU solves", f"{t['solve']:.1f} s"],
             ["rest (energy in the line search, outputs)", f"{other:.1f} s"]]
-    rows += [[f"|{k} / best - 1|", f"{v:.1e}"] for k, v in acc.items()]
+    rows += [[f"relative error of {k} (against best)", f"{v:.1e}"] for k, v in acc.items()]
     md = ["# One PDE solve at the defaults (bench/bench_pde.py --speed)", "", machine_md(info), "",
           "`solve_pde(22.6)` (rough wall, mesh medium, ε -> 0 from 4e-4, 2e-4, 1e-4), "
           f"{repeats} repeats.  Accuracy against the finest-mesh values of "
