@@ -58,7 +58,7 @@ from numba import njit
 
 from .. import results as res
 from .._validate import check_number
-from ..rheology import KIND_JOP, KIND_LINEAR, Law, builtin_dmu_I, builtin_mu_I
+from ..rheology import KIND_JOP, JopLaw, LinearLaw, builtin_dmu_I, builtin_mu_I
 
 #: First ε of the continuation (units of sqrt(g/d)); each stage divides it by EPS_FACTOR.
 #: A longer continuation (from 0.3) costs three times the Newton steps for the same answer:
@@ -499,8 +499,7 @@ def _setup(theta_deg, half_width, diameter, g, law, wall, mu_w, mesh, eps, depth
     if eps > EPS_MAX:
         raise ValueError(f"eps must be <= {EPS_MAX}, got {eps!r}")
     law = _resolve_law(law)
-    if not isinstance(law, Law) or law.params[0] not in (KIND_JOP, KIND_LINEAR) \
-            or law.kernels is not None or type(law).__name__ == "CustomLaw":
+    if not isinstance(law, (JopLaw, LinearLaw)):
         raise ValueError("the PDE reference supports the built-in laws (JopLaw, LinearLaw)")
     if wall not in _WALLS:
         raise ValueError(f"wall must be one of {_WALLS}, got {wall!r}")
