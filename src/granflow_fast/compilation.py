@@ -31,6 +31,7 @@ GROUPS = {
     "phase": ("phase, phase diagrams (Fig. 4)", 20.0),
     "maps": ("phase --theta-range / --matching maps", 30.0),
     "sweep": ("sweep (the parallel loop over both engines)", 15.0),
+    "pde": ("pde, the 2D reference solve's pointwise kernels (the solve needs scikit-fem)", 10.0),
 }
 
 
@@ -123,6 +124,14 @@ def _run_group(name, tmp):
         from .sweep import sweep
 
         sweep(22.6, wall="both", out=os.path.join(tmp, "sweep"), progress=False, threads=1)
+    elif name == "pde":
+        import numpy as np
+
+        from .reference import pde
+        from .rheology import JopLaw
+
+        one = np.ones(1)
+        pde.pointwise(one, one, one, 1e-3, 0.9, JopLaw().params, *(np.empty(1) for _ in range(5)))
     else:
         raise ValueError(f"unknown kernel group {name!r}; one of {', '.join(GROUPS)}")
 

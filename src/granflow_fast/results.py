@@ -171,3 +171,78 @@ class ChannelResult:
         d = _scalar_dict(self, exclude=("law",))
         d["law"] = repr(self.law)
         return d
+
+
+@dataclass(frozen=True)
+class PDEResult:
+    """The 2D μ(I) reference solve of the cross-section (``reference.pde.solve_pde``).
+
+    SI units as :class:`ChannelResult`: ``V_max`` the surface velocity on the axis, ``q``
+    the flux per unit channel width 2a (``Q = 2a q``), ``h_max`` the depth of the flowing
+    zone on the axis (where ``|τ|/P`` falls through μs), ``h_wall`` the depth of the layer
+    that slides along the wall (where the wall velocity falls through ``10 ε``; 0 for the
+    strong no-slip wall; in the construction the flowing zone meets the wall, and the wall
+    slides, down to the same depth: in the PDE the two differ, docs/model-accuracy.md),
+    ``w_wall_surface`` the velocity at the top of the wall.  These five are extrapolated to
+    ε -> 0; ``eps_values`` holds them at ``(4ε, 2ε, ε)``, ``eps_error`` the extrapolation's error
+    estimate (absolute, SI; the mesh's is not included).  Profiles: ``surface_x``/
+    ``surface_w`` (``w(x, 0)``), ``profile_h``/``profile_w`` (axis), ``wall_y``/``wall_w``
+    and ``wall_shear_over_P`` (``|τ_xz|/P`` on the wall: the wall term's traction
+    ``μ_w |w|/sqrt(w² + ε²)``, or the bulk's ``μ |∂w/∂x|/s`` for the strong no-slip wall), ``axis_stress_ratio`` (``|τ|/P``
+    on the axis).  Work: ``n_newton`` Newton steps, ``n_picard`` Picard fallbacks,
+    ``n_continuation`` ε stages, ``timing`` [s] (setup, assembly, solve, total).
+    ``field_x``/``field_y``/``field_w``: ``w`` on a regular grid (``field_w[j, i]`` at
+    ``(field_x[i], field_y[j])``).
+    """
+
+    status: str
+    message: str
+    theta_deg: float
+    wall: str
+    mu_w: float
+    strong_no_slip: bool
+    half_width: float
+    diameter: float
+    g: float
+    depth: float
+    eps: float
+    mesh: tuple
+    V_max: float
+    q: float
+    h_max: float
+    h_wall: float
+    w_wall_surface: float
+    Q: float = math.nan
+    n_dofs: int = 0
+    n_newton: int = 0
+    n_picard: int = 0
+    n_continuation: int = 0
+    timing: dict = field(repr=False, default_factory=dict)
+    eps_values: dict = field(repr=False, default_factory=dict)
+    eps_error: dict = field(repr=False, default_factory=dict)
+    law: object = field(repr=False, default=None)
+    surface_x: np.ndarray = field(repr=False, default=None)
+    surface_w: np.ndarray = field(repr=False, default=None)
+    profile_h: np.ndarray = field(repr=False, default=None)
+    profile_w: np.ndarray = field(repr=False, default=None)
+    wall_y: np.ndarray = field(repr=False, default=None)
+    wall_w: np.ndarray = field(repr=False, default=None)
+    wall_shear_over_P: np.ndarray = field(repr=False, default=None)
+    axis_stress_ratio: np.ndarray = field(repr=False, default=None)
+    field_x: np.ndarray = field(repr=False, default=None)
+    field_y: np.ndarray = field(repr=False, default=None)
+    field_w: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def success(self):
+        return self.status == OK
+
+    def to_dict(self):
+        d = _scalar_dict(self, exclude=("law", "timing", "eps_values", "eps_error"))
+        d["mesh"] = [int(v) for v in self.mesh]
+        d["n_dofs"] = int(self.n_dofs)
+        d["law"] = repr(self.law)
+        d["timing"] = {n: float(v) for n, v in self.timing.items()}
+        d["eps_error"] = {n: float(v) for n, v in self.eps_error.items()}
+        d["eps_values"] = {n: [float(x) for x in v] for n, v in self.eps_values.items()}
+        return d
