@@ -139,7 +139,7 @@ def report_new_fun(res):
             if mode not in r:
                 continue
             v = r[mode]
-            if "error" in v:
+            if isinstance(v.get("error"), str):  # a failed run (a solve reports its numerical error as a float)
                 tab.append([how, mode, v["error"][-200:].replace("\n", " "), "", ""])
                 continue
             t = v["first_result"]
@@ -205,7 +205,7 @@ def report(integ, phys, info, new_fun=None):
                        + "; these were compiled again although the cache was warm)."
                        if new else NO_NEW_FILES[name]), ""]
         for mode in MODES:
-            if "error" in res.get(mode, {}):
+            if isinstance(res.get(mode, {}).get("error"), str):
                 out += [f"{name} {mode} run failed:", "```", res[mode]["error"], "```", ""]
     return "\n".join(out)
 
