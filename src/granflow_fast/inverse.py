@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-from scipy.optimize import brentq
 
 from . import api
 from . import results as res
@@ -96,6 +95,8 @@ def solve_for_flux(Q, *, law=None, wall="rough", mu_w=None, rtol=None, profiles=
         t_hi = _bracket(residual, t_lo, t_hi)
         if t_hi is None:
             return _no_slope(first, Q, "it exceeds the flux at the steepest slope solved")
+        from scipy.optimize import brentq  # here: scipy.optimize costs ~1 s of import
+
         t = brentq(residual, t_lo, t_hi, xtol=XTOL_TAN, rtol=4.0 * 2.0**-52)
     except _Stop as stop:
         return stop.result
