@@ -226,6 +226,7 @@ def _blocks_in_loops(ir):
     return blocks, in_loop
 
 
+@pytest.mark.slow  # 22 s warm: it compiles a fresh kernel to read its LLVM IR (not cacheable)
 def test_no_reference_counting_and_no_vector_code_in_the_step_loop():
     # The helpers the driver inlines take borrowed views (_borrow.py): no
     # NRT_incref/decref may remain in a block that lies on a cycle (the step
