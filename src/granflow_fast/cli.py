@@ -621,12 +621,7 @@ def _add_pde_parser(sub):
                    help="final regularisation of |grad w| [sqrt(g/d)] (default 1e-4)")
     e.add_argument("--depth", type=_positive_float, default=None,
                    help="domain depth D [m] (default: 2.5 x the constant-friction dead zone)")
-    e.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
-    e.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
-    e.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
-    e.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
-    e.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
-    e.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
+    _add_channel_args(e)
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.add_argument("--plot", metavar="FILE",
                    help="PDE vs construction: iso-velocity lines, surface and axis profiles")
@@ -634,6 +629,25 @@ def _add_pde_parser(sub):
 
 
 # ------------------------------------------------------------------ parser
+
+
+def _add_geometry_args(p):
+    """The channel's half-width, the grain diameter and gravity (SI units)."""
+    p.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
+    p.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
+    p.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
+
+
+def _add_jop_law_args(p):
+    """The Jop law's parameters (Eq. 31); unset ones take the defaults of JopLaw."""
+    p.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
+    p.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
+    p.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
+
+
+def _add_channel_args(p):
+    _add_geometry_args(p)
+    _add_jop_law_args(p)
 
 
 def build_parser():
@@ -663,12 +677,7 @@ def build_parser():
                    help="phi, if the law's I0 refers to the grain density (default 1)")
     s.add_argument("--layer-depth", type=_finite_float, default=None, metavar="D",
                    help="depth of granular material [m]: flags a flow that reaches the bottom")
-    s.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
-    s.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
-    s.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
-    s.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
-    s.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
-    s.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
+    _add_channel_args(s)
     s.add_argument("--rtol", type=_positive_float, default=None,
                    help="tolerance (default 1e-10 no-slip, 5e-9 rough and coulomb)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
@@ -683,9 +692,7 @@ def build_parser():
                                      "matching direction field")
     f.add_argument("--theta", type=_finite_float, default=None,
                    help="slope in degrees: Fig. 4 (default 22.6), or the slope of --matching")
-    f.add_argument("--mu-s", type=_finite_float, default=None, help="Jop law mu_s (0.38)")
-    f.add_argument("--mu-2", type=_finite_float, default=None, help="Jop law mu_2 (0.64)")
-    f.add_argument("--i0", type=_finite_float, default=None, help="Jop law I0 (0.28)")
+    _add_jop_law_args(f)
     f.add_argument("--json", action="store_true", help="print one JSON object")
     f.add_argument("--plot", metavar="FILE", help="draw Fig. 4, the map or the field into FILE")
     f.add_argument("--theta-range", metavar="A:B", default=None,
@@ -722,9 +729,7 @@ def build_parser():
                    help="the wall axis (both: rough and no-slip)")
     w.add_argument("--mu-w", metavar="A:B:STEP|LIST", default=None,
                    help="Coulomb wall friction values (the mu_w axis, with --wall coulomb)")
-    w.add_argument("--half-width", type=_finite_float, default=0.05, help="a [m] (default 0.05)")
-    w.add_argument("--diameter", type=_finite_float, default=0.5e-3, help="d [m] (default 0.5e-3)")
-    w.add_argument("--g", type=_finite_float, default=9.81, help="gravity [m/s^2]")
+    _add_geometry_args(w)
     w.add_argument("--rtol", type=_positive_float, default=None,
                    help="tolerance (default 5e-9 rough and coulomb, 1e-10 no-slip)")
     w.add_argument("--out", required=True, metavar="DIR", help="output directory (chunked, resumable)")
