@@ -276,3 +276,33 @@ def test_cli_pde_without_scikit_fem_exits_2(monkeypatch, capsys):
     assert cli.main(["pde", "--mesh", "4x4"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "granflow_fast[pde]" in err
+
+
+@pytest.mark.parametrize("p", [0.5, 1.0, 2.0])
+def test_eps_extrapolation_recovers_the_limit_of_a_power_law(p):
+    # f(ε) = f0 + c ε^p at ε = 4, 2, 1 (units of the last ε): the observed order is p and
+    # the order-p extrapolation is f0 exactly; the bar covers the distance to f0
+    from granflow_fast.reference import pde
+
+    f0, c = 0.3, 0.07
+    vals = [f0 + c * e**p for e in (4.0, 2.0, 1.0)]
+    x, bar = pde._extrapolate_eps(*vals)
+    assert x == pytest.approx(f0, rel=1e-12)
+    assert bar >= 0.0
+    # Richardson over meshes, ratio 2, the same sequence: the limit and the error of f3
+    x, bar, order = pde._richardson(vals, 2.0)
+    assert order == pytest.approx(p, rel=1e-12)
+    assert x == pytest.approx(f0, rel=1e-12)
+    assert bar == pytest.approx(abs(vals[-1] - f0), rel=1e-12)
+
+
+def test_extrapolation_is_refused_outside_the_asymptotic_range():
+    # differences that grow or change sign: no extrapolation, the last value with the
+    # larger difference as its bar
+    from granflow_fast.reference import pde
+
+    for vals in ([1.0, 1.1, 1.3], [1.0, 1.1, 1.05]):
+        x, bar = pde._extrapolate_eps(*vals)
+        assert x == vals[-1] and bar == pytest.approx(max(0.1, abs(vals[2] - vals[1])))
+        x, bar, order = pde._richardson(vals, 2.0)
+        assert x == vals[-1] and bar == pytest.approx(max(0.1, abs(vals[2] - vals[1])))
