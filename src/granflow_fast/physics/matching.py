@@ -76,6 +76,11 @@ SWITCH_REACH = 0.5
 SWITCH_FIRST = 0.5
 SWITCH_SHRINK = 0.25
 MAX_SWITCHES = 200
+#: The march is restarted this far (in z, or relatively in s) past the switch point of the
+#: lines' wall ends, so that the restart's root is surely a tangent one: at the switch
+#: point itself the root may fall on either side, and dY_w/dz jumps there.  (Y_w is reset
+#: from the restart's root, and ψ, W, Q are C¹ across the switch.)
+SWITCH_PAST = 1e-6
 #: atol of z (part B) relative to rtol: the relative error of h_max.
 ATOL_Z = 0.1
 #: atol of ψ = ln v (part A) relative to rtol (relative accuracy of v), and of W and Q
@@ -170,7 +175,17 @@ S_VSW = 7
 S_ETA_END = 8   # η_t of the last line (v = 0), from its shooting
 S_YW_END = 9    # Y_w = y_t/a there, from the march (its derivative, integrated)
 S_DELTA_B = 10  # δ of the line from h_B that meets the wall (0 but for weak Coulomb walls)
-N_SCALARS = 11
+S_Z_WALL = 11   # z where the lines' wall ends switch from α_w < π/2 to tangent (NaN: none)
+N_SCALARS = 12
+# Slots of the march's stop settings ``stops`` (an argument of the right-hand sides and
+# events): ψ_sw = ln v_sw of part A's terminal event, and 1.0 while the wall-switch event
+# (μ(I) = μ_w at the lines' wall ends, :func:`make_matching`'s ``ev_wall``) is armed.
+STOP_PSI = 0
+STOP_WALL = 1
+N_STOPS = 2
+# Events of part A.
+EV_PSI = 0
+EV_WALL = 1
 # Slots of the integer outputs of solve_rough (besides the counters).
 K_STEPS_A = 0
 K_STEPS_B = 1
@@ -498,7 +513,7 @@ def make_matching(K, T=None):
         return math.exp(z) * (res[R_ETA] + res[R_ETA_D] * dd + res[R_ETA_V] * k)
 
     @njit(cache=False, error_model="numpy")
-    def rhs_a(z, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, psi_sw):
+    def rhs_a(z, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
         # part A: state (ψ = ln v, W, Q, Y_w) in z (Eq. 30: dψ/d ln h = B - 1/2 = β/v - 1/2).
         # In ψ rather than v the decay of v over several decades near μ2 is nearly linear.
         v = math.exp(y[0])
@@ -516,13 +531,35 @@ def make_matching(K, T=None):
         dydt[3] = _wall_rate(z, k, res)
 
     @njit(cache=False, error_model="numpy")
-    def ev_switch(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, psi_sw):
-        return y[0] - psi_sw[0]
+    def ev_switch(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+        return y[0] - stops[STOP_PSI]
 
-    part_a = make_solver(rhs_a, events=(ev_switch,), inplace=True)
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _wall_end_mu(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg):
+        # μ(I) - μ_w at the wall end of the line (v, z): > 0 where it ends at α_w < π/2,
+        # <= 0 where it ends tangent (paper-notes §10); NaN if the shooting fails
+        if not (model[M_N] > 0.0 and z == model[M_Z] and v == model[M_V]):
+            # (at a step's end the last stage's root is reused: no shooting)
+            st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg)
+            if st != ch.OK:
+                return math.nan
+        eta = res[R_ETA]
+        if not eta > 0.0:
+            return 1.0  # the surface line: I -> inf at its end, μ -> μ(I -> ∞) > μ_w
+        return K.mu_I(K.I_ref(p) * v / math.sqrt(eta), p) - cfg[G_MU_W]
 
     @njit(cache=False, error_model="numpy")
-    def rhs_b(s, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, psi_sw):
+    def ev_wall(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+        # the switch point of the lines' wall ends (μ(I) = μ_w there), if armed
+        if stops[STOP_WALL] == 0.0:
+            return 1.0
+        return _wall_end_mu(math.exp(y[0]), z, tan_theta, p, rtol, tw, out, res, model,
+                            counters, cfg)
+
+    part_a = make_solver(rhs_a, events=(ev_switch, ev_wall), inplace=True)
+
+    @njit(cache=False, error_model="numpy")
+    def rhs_b(s, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
         # part B: state (z, W, Q, Y_w) in s = sqrt(v), down to s = 0.  The right-hand side
         # of the march has a v³ ln v term (from Jn at small I, rheology.jop_Gn): smooth in s
         v = s * s
@@ -541,7 +578,15 @@ def make_matching(K, T=None):
         dydt[2] = e * math.exp(2.0 * z) * res[R_AREA] * v * c
         dydt[3] = _wall_rate(z, k, res) * c
 
-    part_b = make_solver(rhs_b, inplace=True)
+    @njit(cache=False, error_model="numpy")
+    def ev_wall_b(s, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+        # ev_wall in part B (s = sqrt(v), z = y[0])
+        if stops[STOP_WALL] == 0.0:
+            return 1.0
+        return _wall_end_mu(s * s, y[0], tan_theta, p, rtol, tw, out, res, model, counters,
+                            cfg)
+
+    part_b = make_solver(rhs_b, events=(ev_wall_b,), inplace=True)
 
     @njit(cache=False, error_model="numpy")
     def _append(prof, m, ts, ys, Qs, in_z, tmp):
@@ -571,6 +616,33 @@ def make_matching(K, T=None):
             prof[m, P_V] = t * t
         prof[m, P_W] = y[1]
         prof[m, P_YW] = y[3]
+
+    @njit(cache=False, error_model="numpy")
+    def _at_switch(z, prof, m, dense, tan_theta, p, rtol, tw, out, res, model, counters, cfg):
+        # At the switch point of the lines' wall ends (``res``: its root).  Before it, on
+        # the lines that end at α_w < π/2, η_t(z) rises like a square root towards the
+        # switch (paper-notes §10), which the march's steps (chosen for ψ, W, Q) do not
+        # resolve: Y_w integrated there is off by up to ~1e-3.  So the wall depths of the
+        # profile rows 1 .. m-1 before it are taken from their own shootings (backwards,
+        # each from the predictor of its neighbour; the predictor is restored after), and
+        # the march goes on from the switch point's own Y_w = e^z η_t.  Returns that Y_w (NaN
+        # if a shooting failed).
+        y_sw = math.exp(z) * res[R_ETA]
+        if dense and m > 1:
+            model_0 = model.copy()
+            res_0 = res.copy()
+            for i in range(m - 1, 0, -1):
+                st = shoot(prof[i, P_V], prof[i, P_Z], tan_theta, p, rtol, tw, out, res,
+                           model, counters, cfg)
+                if st != ch.OK:
+                    y_sw = math.nan  # (fails the wall-depth invariant at the end)
+                    break
+                prof[i, P_YW] = math.exp(prof[i, P_Z]) * res[R_ETA]
+            for i in range(N_MODEL):
+                model[i] = model_0[i]
+            for i in range(N_RES):
+                res[i] = res_0[i]
+        return y_sw
 
     @njit(cache=False, error_model="numpy", inline="always")
     def start_regime_b(tan_theta, p, mu_w):
@@ -660,21 +732,21 @@ def make_matching(K, T=None):
             scalars[S_DELTA_B] = res[R_DELTA]
         w_scale = v0 * math.exp(1.5 * z_B)
         q_scale = w_scale * a_B * math.exp(2.0 * z_B)
-        # Y_w rides along uncontrolled, but for a Coulomb wall with μ_w < μ(I -> ∞): there
-        # the lines' ends pass from α_w < π/2 to the tangency where μ(I) = μ_w along the
-        # march, and η_t(z) has a square-root point that the steps must resolve
-        atol_y = tg.ATOL_OFF
-        if cfg[G_MU_W] < K.mu_surface(p):
-            atol_y = rtol * cfg[G_ATOL_Z] * math.exp(z_B)
+        # Y_w rides along outside the error control.  For a Coulomb wall with
+        # μs < μ_w < μ(I -> ∞) the lines' wall ends switch along the march from α_w < π/2
+        # to the tangency (μ(I) = μ_w at the end), where dY_w/dz jumps (paper-notes §10):
+        # that point is located as an event and made a step end, so that no step straddles
+        # the kink
+        switches = not math.isinf(cfg[G_MU_W]) and cfg[G_MU_W] > K.mu_I(0.0, p)
         atol = np.array([rtol * cfg[G_ATOL_PSI], rtol * cfg[G_ATOL_WQ] * w_scale,
-                         rtol * cfg[G_ATOL_WQ] * q_scale, atol_y])
-        direction = np.array([-1.0])
-        terminal = np.array([1], dtype=np.int64)
-        psi_sw = np.array([math.log(cfg[G_FIRST] * v0)])
+                         rtol * cfg[G_ATOL_WQ] * q_scale, tg.ATOL_OFF])
+        direction = np.array([-1.0, -1.0])
+        terminal = np.array([1, 1], dtype=np.int64)
+        stops = np.array([math.log(cfg[G_FIRST] * v0), 1.0 if switches else 0.0])
         max_steps = int(cfg[G_OUTER_MAX_STEPS])
-        ws_a = part_a.workspace(4, 1, 1)
-        ws_b = part_b.workspace(4, 0, 0)
-        args = (tan_theta, p, rtol_in, tw, out, res, model, counters, cfg, psi_sw)
+        ws_a = part_a.workspace(4, 2, 1)
+        ws_b = part_b.workspace(4, 1, 1)
+        args = (tan_theta, p, rtol_in, tw, out, res, model, counters, cfg, stops)
         tmp = np.empty(4)
         # the probe of the first step must not move the predictor off the start point
         model_0 = model.copy()
@@ -686,29 +758,49 @@ def make_matching(K, T=None):
         for i in range(N_RES):
             res[i] = res_0[i]
         z = z_B
+        z_span = z_B + Z_SPAN
+        z_stop = z_span
         # part A, restarted at each v_sw until the end is within reach.  Each restart (and
         # part B) starts from the last full step before the event, an exact step of the
-        # method: the dense output at the event itself is one order less accurate.
+        # method: the dense output at the event itself is one order less accurate.  At the
+        # wall switch the march is restarted from there and run to the switch point exactly.
         while True:
             sa, z_end, nf, ns, zs, ys, Qs = part_a.integrate_dense(
-                z, z_B + Z_SPAN, y, args, rtol, atol, h, math.inf, max_steps,
+                z, z_stop, y, args, rtol, atol, h, math.inf, max_steps,
                 direction, terminal, 1, ws_a)
-            j = zs.shape[0] - 2 if sa == 1 and zs.shape[0] > 2 else zs.shape[0] - 1
+            at_wall = sa == 1 and ws_a.info_i[4] == EV_WALL
+            if at_wall:
+                j = zs.shape[0] - 2
+            else:
+                j = zs.shape[0] - 2 if sa == 1 and zs.shape[0] > 2 else zs.shape[0] - 1
             if dense:
                 prof, m = _append(prof, m, zs[:j + 1], ys[:j + 1], Qs[:j], True, tmp)
                 m -= 1  # the restart point is the next part's first row
             steps[K_STEPS_A] += ns
             steps[K_REJ_A] += ws_a.info_i[3]
+            for i in range(4):
+                y[i] = ys[j, i]
+            z = zs[j]
+            if at_wall:
+                # again from the last step before the switch, to the switch point
+                scalars[S_Z_WALL] = z_end
+                stops[STOP_WALL] = 0.0
+                z_stop = z_end + SWITCH_PAST
+                h = abs(ws_a.info_f[2])
+                continue
+            h = ws_a.info_f[1]
+            if sa == 0 and z_stop < z_span:
+                # at the switch point (res: its root): on into the tangent lines
+                z_stop = z_span
+                y[3] = _at_switch(z, prof, m, dense, tan_theta, p, rtol_in, tw, out, res,
+                                  model, counters, cfg)
+                continue
             if sa == 0:
                 # ln(h/h_B) = Z_SPAN reached with v > 0: no finite h_max (a weak wall)
                 return NO_FINITE_DEPTH, scalars, counters, steps, prof[:m]
             if sa != 1:
                 st = OUTER_FAILED if counters[C_STATUS] == 0 else counters[C_STATUS]
                 return st, scalars, counters, steps, prof[:m]
-            for i in range(4):
-                y[i] = ys[j, i]
-            z = zs[j]
-            h = ws_a.info_f[1]
             v = math.exp(y[0])
             st = shoot(v, z, tan_theta, p, rtol_in, tw, out, res, model, counters, cfg)
             if st != ch.OK:
@@ -722,23 +814,45 @@ def make_matching(K, T=None):
             v_next = cfg[G_SHRINK] * v
             if k < 0.0:
                 v_next = max(v_next, 0.5 * cfg[G_REACH] * abs(k))
-            psi_sw[0] = math.log(v_next)
+            stops[STOP_PSI] = math.log(v_next)
         scalars[S_VSW] = v
-        # part B, in s = sqrt(v) from sqrt(v_sw) to 0
+        # part B, in s = sqrt(v) from sqrt(v_sw) to 0 (with the wall switch as in part A)
         yb = np.array([z, y[1], y[2], y[3]])
-        atol_b = np.array([rtol * cfg[G_ATOL_Z], atol[1], atol[2], atol_y])
+        atol_b = np.array([rtol * cfg[G_ATOL_Z], atol[1], atol[2], tg.ATOL_OFF])
         s_sw = math.sqrt(v)
         hb = h * abs(k) / (2.0 * s_sw)
+        s_stop = 0.0
         # always the dense driver: a second compiled driver for dense=False (part_b.integrate)
         # would add a copy of the whole shooting code to compile (bench/results/compile.md),
         # for no measurable gain: the trajectory costs a few hundred rows, a step many traces
-        sb, s_end, nf, ns, ss, ys, Qs = part_b.integrate_dense(
-            s_sw, 0.0, yb, args, rtol, atol_b, hb, math.inf, max_steps,
-            direction[:0], terminal[:0], 1, ws_b)
-        if dense:
-            prof, m = _append(prof, m, ss, ys, Qs, False, tmp)
-        steps[K_STEPS_B] += ns
-        steps[K_REJ_B] += ws_b.info_i[3]
+        while True:
+            sb, s_end, nf, ns, ss, ys, Qs = part_b.integrate_dense(
+                s_sw, s_stop, yb, args, rtol, atol_b, hb, math.inf, max_steps,
+                direction[:1], terminal[:1], 1, ws_b)
+            at_wall = sb == 1
+            j = ss.shape[0] - 2 if at_wall else ss.shape[0] - 1
+            more = at_wall or (sb == 0 and s_stop > 0.0)
+            if dense:
+                prof, m = _append(prof, m, ss[:j + 1], ys[:j + 1], Qs[:j], False, tmp)
+                if more:
+                    m -= 1
+            steps[K_STEPS_B] += ns
+            steps[K_REJ_B] += ws_b.info_i[3]
+            if not more:
+                break
+            for i in range(4):
+                yb[i] = ys[j, i]
+            s_sw = ss[j]
+            if at_wall:
+                scalars[S_Z_WALL] = ys[-1, 0]
+                stops[STOP_WALL] = 0.0
+                s_stop = s_end * (1.0 - SWITCH_PAST)
+                hb = abs(ws_b.info_f[2])
+            else:
+                s_stop = 0.0
+                yb[3] = _at_switch(yb[0], prof, m, dense, tan_theta, p, rtol_in, tw, out,
+                                   res, model, counters, cfg)
+                hb = ws_b.info_f[1]
         if sb != 0:
             st = OUTER_FAILED if counters[C_STATUS] == 0 else counters[C_STATUS]
             return st, scalars, counters, steps, prof[:m]
