@@ -2,8 +2,8 @@
 
 What a user calls, with the default options: ``solve_channel(θ)`` (rough) against
 ``solve_channel(θ, wall="coulomb", mu_w=μ_w)``, profiles on, repeats interleaved
-(``_common.timeit_group``), at three slopes and μ_w in {0.5, 0.3, 0.2} (0.5 holds the Bagnold
-line at the corner at 21-22.6 deg; 0.3 and 0.2 are below μs).  The work (line traces, nfev) is
+(``_common.timeit_group``), at three slopes and μ_w in {0.5, 0.4, 0.3, 0.2} (0.5 and 0.4 lie between μs and μ2: the
+lines' wall ends switch to the tangency along the march; 0.3 and 0.2 are below μs).  The work (line traces, nfev) is
 reported beside the times: the ratio of the times follows the ratio of the traces.
 
 Also the inverse solve ``solve_for_flux(Q)`` at the Q of a forward rough solve (its number of
@@ -22,7 +22,7 @@ import _common as C
 import granflow_fast as gf  # noqa: E402
 
 THETAS = (21.0, 22.6, 28.0)
-MU_W = (0.5, 0.3, 0.2)
+MU_W = (0.5, 0.4, 0.3, 0.2)
 TARGET = 1.2
 
 

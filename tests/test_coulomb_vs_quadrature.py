@@ -67,3 +67,59 @@ def test_no_start_where_the_reference_has_none(entry):
     r = api.solve_channel(entry["theta_deg"], wall="coulomb", mu_w=entry["mu_w"])
     assert r.status == "failed" and "has no start" in r.message, r.message
     assert math.isnan(r.h_max) and math.isnan(r.q)
+
+
+@pytest.mark.parametrize("entry", [_param(e) for e in ENTRIES])
+def test_switch_point_of_the_wall_ends_matches_the_reference(entry):
+    # μs < μ_w < μ2: along the march the lines' wall ends switch from α_w < π/2 to the
+    # tangency (μ(I) = μ_w at the end, paper-notes §10); the engine locates it as an event
+    # of the march, the reference cuts its pilot march there (brentq on σ = η_t - η*, its
+    # `kink_h`).  Measured agreement 1e-10 ... 1.1e-7 relative in h.
+    import numpy as np
+    from granflow_fast.physics import matching as mz
+
+    law = TABLE["law"]
+    p = np.array([0.0, law["mu_s"], law["mu_2"], law["I0"]])
+    cfg = mz.DEFAULT_CFG.copy()
+    cfg[mz.G_MU_W] = entry["mu_w"]
+    rtol = api.DEFAULT_RTOL_ROUGH
+    st, sc, *_ = mz.builtin_solve_rough(math.tan(math.radians(entry["theta_deg"])), p, rtol,
+                                        rtol * mz.INNER_RTOL_FACTOR, False, cfg)
+    assert st == 0
+    z_w = sc[mz.S_Z_WALL]
+    if entry["kink_h"]:
+        assert TABLE["law"]["mu_s"] < entry["mu_w"] < TABLE["law"]["mu_2"]
+        h_w = TABLE["half_width"] * math.exp(z_w)
+        assert h_w == pytest.approx(entry["kink_h"][0], rel=5e-7)
+    else:
+        assert math.isnan(z_w)
+
+
+
+@pytest.mark.parametrize("theta, mu_w", [(22.6, 0.5), (21.25, 0.4), (26.0, 0.4)])
+def test_wall_profile_matches_the_reference(theta, mu_w):
+    # The wall-depth profile y_t(h) (wall_y) where the lines' wall ends switch to the
+    # tangency along the march (start regime (a), regime (b), and the switch in part B),
+    # against the independent quadrature shooting (tests/quad_matching.py) of the line
+    # from each profile row's (h, v): before the switch the rows' own shootings, after it
+    # Y_w integrated from the switch's root.  Measured: 1e-8 ... 5e-7 relative, 7e-6 on
+    # the first rows of regime (a), where y_t ~ 1e-6 h_wall.
+    import sys
+
+    import numpy as np
+
+    sys.path.insert(0, os.path.dirname(__file__))
+    import quad_matching as qm
+
+    r = api.solve_channel(theta, wall="coulomb", mu_w=mu_w)
+    assert r.status == "ok", r.message
+    law = TABLE["law"]
+    shooter = qm._Shooter(qm._Law(theta, law["mu_s"], law["mu_2"], law["I0"], qm.N_GL, mu_w),
+                          math.nan, math.nan, math.nan, exact_start=False)
+    n_m = r.profile_h.size - 40  # the Bagnold zone's 40 points come first (api)
+    h, y, psi = r.profile_h[-n_m:], r.wall_y[-n_m:], r.profile_psi[-n_m:]
+    rows = [i for i in range(1, n_m) if h[i] < 0.99 * r.h_max]
+    assert len(rows) > 100
+    y_ref = np.array([h[i] * shooter(math.exp(psi[i]), math.log(h[i] / r.half_width))[1]
+                      for i in rows])
+    np.testing.assert_allclose(y[rows], y_ref, rtol=2e-6, atol=1e-6 * r.h_wall)
