@@ -93,6 +93,10 @@ FIRST_STEP_PROBE = 1e-3
 FIRST_STEP_FACTOR = 1.0
 #: Dense samples per accepted step in the profiles (plus the step's end).
 PROFILE_SUB = 4
+#: Profile rows before a Coulomb wall's switch point: a step's inner rows are blended from
+#: its ends' shot wall depths where the correction changes by at most this many rtol Y_w
+#: over the step, and shot themselves otherwise (see _at_switch).
+WALL_BLEND = 100.0
 
 # Slots of the settings array ``cfg`` of solve_rough (DEFAULT_CFG holds the constants above;
 # tests and benchmarks may change them, e.g. to force a failure).
@@ -617,31 +621,61 @@ def make_matching(K, T=None):
         prof[m, P_W] = y[1]
         prof[m, P_YW] = y[3]
 
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _row_depth(prof, i, tan_theta, p, rtol, tw, out, res, model, counters, cfg):
+        # the wall depth of profile row i from its own shooting (NaN if it fails)
+        st = shoot(prof[i, P_V], prof[i, P_Z], tan_theta, p, rtol, tw, out, res, model,
+                   counters, cfg)
+        return math.exp(prof[i, P_Z]) * res[R_ETA] if st == ch.OK else math.nan
+
     @njit(cache=False, error_model="numpy")
     def _at_switch(z, prof, m, dense, tan_theta, p, rtol, tw, out, res, model, counters, cfg):
-        # At the switch point of the lines' wall ends (``res``: its root).  Before it, on
-        # the lines that end at α_w < π/2, η_t(z) rises like a square root towards the
-        # switch (paper-notes §10), which the march's steps (chosen for ψ, W, Q) do not
-        # resolve: Y_w integrated there is off by up to ~1e-3.  So the wall depths of the
-        # profile rows 1 .. m-1 before it are taken from their own shootings (backwards,
-        # each from the predictor of its neighbour; the predictor is restored after), and
-        # the march goes on from the switch point's own Y_w = e^z η_t.  Returns that Y_w (NaN
-        # if a shooting failed).
+        # At the switch point of the lines' wall ends (``res``: its root, row m of the
+        # profile).  Before it, on the lines that end at α_w < π/2, η_t(z) rises like a
+        # square root towards the switch (paper-notes §10), which the march's steps (chosen
+        # for ψ, W, Q) do not resolve: Y_w integrated there is off by up to ~1e-2.  So the
+        # profile rows before it are corrected from shootings, backwards step by step
+        # (PROFILE_SUB rows a step; each shooting starts from its neighbour's predictor,
+        # and the predictor is restored after): each step end is shot; where the
+        # correction (shot - integrated) changes by at most WALL_BLEND rtol Y_w over the
+        # step, the step's inner rows take the linear blend of its ends' corrections,
+        # otherwise their own shootings.  The march goes on from the switch point's own
+        # Y_w = e^z η_t: returned (NaN if a shooting failed; the invariant then fails).
         y_sw = math.exp(z) * res[R_ETA]
-        if dense and m > 1:
-            model_0 = model.copy()
-            res_0 = res.copy()
-            for i in range(m - 1, 0, -1):
-                st = shoot(prof[i, P_V], prof[i, P_Z], tan_theta, p, rtol, tw, out, res,
-                           model, counters, cfg)
-                if st != ch.OK:
-                    y_sw = math.nan  # (fails the wall-depth invariant at the end)
-                    break
-                prof[i, P_YW] = math.exp(prof[i, P_Z]) * res[R_ETA]
-            for i in range(N_MODEL):
-                model[i] = model_0[i]
-            for i in range(N_RES):
-                res[i] = res_0[i]
+        if not dense or m < 1:
+            return y_sw
+        model_0 = model.copy()
+        res_0 = res.copy()
+        tol = WALL_BLEND * rtol / INNER_RTOL_FACTOR * abs(y_sw)
+        c_hi = y_sw - prof[m, P_YW]
+        prof[m, P_YW] = y_sw
+        i_hi = m
+        while i_hi > 0:
+            # row 0 is exact: the start's line (0 at h_B in start regime (a))
+            i_lo = max(i_hi - PROFILE_SUB, 0)
+            c_lo = 0.0
+            if i_lo > 0:
+                y_lo = _row_depth(prof, i_lo, tan_theta, p, rtol, tw, out, res, model,
+                                  counters, cfg)
+                c_lo = y_lo - prof[i_lo, P_YW]
+                prof[i_lo, P_YW] = y_lo
+            if abs(c_hi - c_lo) <= tol:
+                for i in range(i_lo + 1, i_hi):
+                    w = (i - i_lo) / (i_hi - i_lo)
+                    prof[i, P_YW] += c_lo + w * (c_hi - c_lo)
+            else:
+                for i in range(i_hi - 1, i_lo, -1):
+                    prof[i, P_YW] = _row_depth(prof, i, tan_theta, p, rtol, tw, out, res,
+                                               model, counters, cfg)
+            if not (c_lo == c_lo):
+                y_sw = math.nan
+                break
+            i_hi = i_lo
+            c_hi = c_lo
+        for i in range(N_MODEL):
+            model[i] = model_0[i]
+        for i in range(N_RES):
+            res[i] = res_0[i]
         return y_sw
 
     @njit(cache=False, error_model="numpy", inline="always")
