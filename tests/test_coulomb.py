@@ -102,7 +102,8 @@ def test_experiment_outputs(rough):
     w_axis = np.interp(hs, r.profile_h[inside], r.profile_w[inside])
     assert np.allclose(r.surface_w, w_axis, rtol=2e-3)
     # h_wall: the depth where the last line (w = 0) meets the wall, between 0 and h_max
-    # (wall_y is integrated along the march; the kernel's invariant holds it to 1e-5)
+    # (wall_y is integrated along the march; the kernel's invariant holds it to 1e-5; the
+    # Coulomb walls' profiles row by row: test_coulomb_vs_quadrature.py)
     assert r.h_wall == pytest.approx(r.wall_y[-1], rel=1e-5)
     assert 0.0 < r.h_wall < r.h_max
     ns = api.solve_channel(THETA, wall="no-slip")

@@ -104,7 +104,9 @@ class ChannelResult:
     ``Q = 2a q`` is the total volume flux [m³/s]; ``h_wall`` [m] the depth at which the
     flowing zone meets the wall (0 for no-slip: only at the surface corner), from the last
     line's shooting (within ``2 rel_accuracy``: it inherits the error of h_max, amplified by
-    ``d ln η_t/dz``; ``wall_y`` is integrated along the march and agrees with it to ~1e-7);
+    ``d ln η_t/dz``; ``wall_y`` is integrated along the march and agrees with it to ~1e-7;
+    for a Coulomb wall with μs < μ_w < μ2 its rows before the switch to tangent line ends
+    come from shootings, paper-notes §10);
     ``surface_x``/``surface_w`` the surface velocity ``w(x, 0)`` for ``0 <= x <= a``.
     ``solid_fraction`` φ: velocities and fluxes carry the factor ``sqrt(φ)`` (see
     ``solve_channel``).

@@ -35,6 +35,13 @@ units of a, ``C0 = I_ref sqrt(g cos θ)/d`` factored out), so that
 ``q = (1/a) ∫ A_half |φ| dh``, and the wall depth of the line ``Y_w = e^z η_t = y_t/a``
 (left out of the error norm; its derivative follows from the implicit-function theorem).
 The profiles are the march's accepted steps and their dense output.
+
+A Coulomb wall with ``μs < μ_w < μ(I -> ∞)``: along the march the lines' wall ends switch
+from ``α_w < π/2`` to the tangency, where ``μ(I) = μ_w`` at the end; ``Y_w`` has a kink
+there, after a square-root-like rise (docs/paper-notes.md §10).  The switch is a terminal
+event of the march (part A or B), the march is rerun from the last step before it to just
+past it (no step straddles it) and ``Y_w`` restarts from that line's own ``η_t``; the
+profile rows before it take their wall depths from shootings (see ``_at_switch``).
 """
 
 from __future__ import annotations
@@ -121,9 +128,10 @@ SHOOT_FAILED = -20
 NO_TANGENCY = -21
 OUTER_FAILED = -22
 #: The invariant checked before returning: the wall depth of the last line, from the march
-#: (Y_w, integrated from its implicit-function derivative outside the error control) and
+#: (Y_w, integrated from its implicit-function derivative outside the error control; for a
+#: Coulomb wall whose lines' ends switch to the tangency, from the switch point on) and
 #: from its shooting, agree to WALL_DEPTH_CHECK + 10 rtol relatively (measured 1e-7 ...
-#: 2e-3 for rtol 1e-10 ... 1e-3).
+#: 2e-3 for rtol 1e-10 ... 1e-3; 3e-9 ... 5.5e-7 on the Coulomb table at the defaults).
 WALL_DEPTH_MISMATCH = -23
 WALL_DEPTH_CHECK = 1e-5
 #: A weak Coulomb wall (start regime (b)) where no line from h_B ends on the wall where the
