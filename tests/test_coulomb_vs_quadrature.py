@@ -96,14 +96,16 @@ def test_switch_point_of_the_wall_ends_matches_the_reference(entry):
 
 
 
-@pytest.mark.parametrize("theta, mu_w", [(22.6, 0.5), (21.25, 0.4), (26.0, 0.4)])
+@pytest.mark.parametrize("theta, mu_w", [(22.6, 0.5), (21.25, 0.4), (26.0, 0.4), (22.6, 0.3),
+                                         (21.0, 0.3)])
 def test_wall_profile_matches_the_reference(theta, mu_w):
     # The wall-depth profile y_t(h) (wall_y) where the lines' wall ends switch to the
     # tangency along the march (start regime (a), regime (b), and the switch in part B),
     # against the independent quadrature shooting (tests/quad_matching.py) of the line
     # from each profile row's (h, v): before the switch the rows' own shootings, after it
     # Y_w integrated from the switch's root.  Measured: 1e-8 ... 5e-7 relative, 7e-6 on
-    # the first rows of regime (a), where y_t ~ 1e-6 h_wall.
+    # the first rows of regime (a), where y_t ~ 1e-6 h_wall.  And two walls below μs (no
+    # switch: Y_w integrated all along): within 7.4e-7 h_wall.
     import sys
 
     import numpy as np
