@@ -95,7 +95,6 @@ def test_switch_point_of_the_wall_ends_matches_the_reference(entry):
         assert math.isnan(z_w)
 
 
-
 @pytest.mark.parametrize("theta, mu_w", [(22.6, 0.5), (21.25, 0.4), (26.0, 0.4), (22.6, 0.3),
                                          (21.0, 0.3)])
 def test_wall_profile_matches_the_reference(theta, mu_w):
@@ -118,7 +117,7 @@ def test_wall_profile_matches_the_reference(theta, mu_w):
     law = TABLE["law"]
     shooter = qm._Shooter(qm._Law(theta, law["mu_s"], law["mu_2"], law["I0"], qm.N_GL, mu_w),
                           math.nan, math.nan, math.nan, exact_start=False)
-    n_m = r.profile_h.size - 40  # the Bagnold zone's 40 points come first (api)
+    n_m = r.profile_h.size - api.N_PROFILE_BAGNOLD  # the Bagnold zone's points come first
     h, y, psi = r.profile_h[-n_m:], r.wall_y[-n_m:], r.profile_psi[-n_m:]
     rows = [i for i in range(1, n_m) if h[i] < 0.99 * r.h_max]
     assert len(rows) > 100

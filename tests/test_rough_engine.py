@@ -185,13 +185,14 @@ def test_profiles_from_the_march(theta):
     assert np.all(np.diff(b.profile_w) <= 0) and np.all(np.diff(b.profile_h) > 0)
     # the wall profile (from the march's dense output) against direct shootings
     t = _tan(theta)
-    i = np.arange(40, b.profile_h.size - 2, 7)
+    nb = api.N_PROFILE_BAGNOLD  # profile_h starts with the Bagnold zone's points
+    i = np.arange(nb, b.profile_h.size - 2, 7)
     z = np.log(b.profile_h[i] / b.half_width)
     v = np.exp(b.profile_psi[i])
     delta, eta = np.empty_like(z), np.empty_like(z)
     st = np.empty(z.size, np.int64)
     mz.builtin_shoot_many(t, P, 1e-11, math.inf, v, z, delta, eta, st)
-    j = i - 40  # profile_h has 40 Bagnold points before the march's samples
+    j = i - nb
     # (the march carries y_t/a outside its error control; near h_B, where y_t -> 0 like δ,
     # its error is absolute, 2e-10 m here)
     np.testing.assert_allclose(b.wall_y[j], b.profile_h[i] * eta, rtol=1e-5,

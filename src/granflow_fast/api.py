@@ -32,6 +32,9 @@ DEFAULT_RTOL_ROUGH = 5e-9
 ROUGH_ACCURACY_PER_RTOL = 2.0
 #: Points of the returned centre-line profile.
 N_PROFILE = 201
+#: Points of a rough or Coulomb result's axis profile in the Bagnold zone (0 <= h < h_B),
+#: before the march's own samples.
+N_PROFILE_BAGNOLD = 40
 
 _WALLS = ("rough", "no-slip", "coulomb")
 
@@ -513,7 +516,7 @@ def _rough_profiles(law, common, sc, prof, a, d, g, h_b, w_wall):
     v_m = prof[:, mz.P_V].copy()
     v_m[-1] = 0.0  # h_max: the end of the march is v = 0 exactly
     w_m[-1] = 0.0
-    hs_b = np.linspace(0.0, h_b, 41)[:-1]
+    hs_b = np.linspace(0.0, h_b, N_PROFILE_BAGNOLD + 1)[:-1]
     with np.errstate(divide="ignore"):
         psi = np.log(np.concatenate([np.full(hs_b.size, v0), v_m]))
     wall_y = a * prof[:, mz.P_YW]
