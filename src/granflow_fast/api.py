@@ -221,6 +221,8 @@ def solve_channel(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=No
         layer_depth = check_number("layer_depth", layer_depth, positive=True)
     law = _resolve_law(law)
     mu_w = _wall_friction(wall, mu_w)
+    if wall != "no-slip":
+        _check_matching_law(law)
     if rtol is None:
         rtol = DEFAULT_RTOL if wall == "no-slip" else DEFAULT_RTOL_ROUGH
     rtol = check_rtol(rtol, lo=1e-13 if wall == "no-slip" else 1e-11, hi=1e-3)
@@ -448,15 +450,21 @@ KERNEL_MESSAGES = {
 }
 
 
+def _check_matching_law(law):
+    """The wall-tangency shooting needs ``d2mu_dI2`` (the lines' sensitivities): refused
+    before anything is compiled."""
+    if getattr(law, "d2mu_dI2", True) is None:
+        raise ValueError("the rough wall with a CustomLaw needs d2mu_dI2 (the "
+                         "wall-tangency shooting uses the lines' sensitivities)")
+
+
 def _rough_kernel(law, K, builtin):
     from .physics import matching as mz
 
     if builtin:
         return mz.builtin_solve_rough
     if getattr(law, "matching", None) is None:
-        if law.d2mu_dI2 is None:
-            raise ValueError("the rough wall with a CustomLaw needs d2mu_dI2 (the "
-                             "wall-tangency shooting uses the lines' sensitivities)")
+        _check_matching_law(law)
         law.matching = mz.make_matching(K)
     return law.matching.solve_rough
 
