@@ -12,6 +12,9 @@
   overrides the root); the least recently used keys beyond ``KEEP_KEYS`` are deleted.
 * ``highprec.noslip`` (the 30-digit Bagnold zone, seconds per slope) keeps its results in the
   same root, in a file keyed on highprec.py's source and the mpmath version.
+* a run of the whole suite compiles the package's kernel groups in a background process
+  while the tests that need none run first (tests/warm_up.py); pytest-xdist's ``-n auto``
+  (pyproject.toml) spreads the tests over the cores.
 * the ``slow`` marker: ``python -m pytest -m "not slow"`` is the fast lane (docs/guide.md).
 * the ``attrs`` fixture: sets ``terminal`` / ``direction`` on a shared event function for
   one test (test_events.py, test_solve_ivp_scipy.py).
@@ -33,6 +36,8 @@ import pytest
 _HERE = Path(__file__).resolve().parent
 if str(_HERE) not in sys.path:
     sys.path.insert(0, str(_HERE))
+
+import warm_up  # noqa: E402 (tests/ on sys.path first)
 
 #: Cache directories (source versions) kept besides the current one.
 KEEP_KEYS = 3
@@ -111,6 +116,38 @@ def pytest_report_header(config):
     return f"numba cache: {NUMBA_CACHE}"
 
 
+_WARM_UP = None
+
+
+def pytest_sessionstart(session):
+    # before pytest-xdist starts its workers (its hook is trylast), so that they inherit
+    # warm_up.ENV_DIR
+    global _WARM_UP
+    config = session.config
+    if (hasattr(config, "workerinput") or os.environ.get("GRANFLOW_TEST_WARM_UP") == "0"
+            or config.args_source != pytest.Config.ArgsSource.TESTPATHS
+            or config.option.collectonly):
+        return
+    _WARM_UP = warm_up.WarmUp()
+
+
+def pytest_sessionfinish(session):
+    if _WARM_UP is not None:
+        _WARM_UP.stop()
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _WARM_UP is not None:
+        terminalreporter.write_line(f"kernels compiled in the background: {_WARM_UP.summary()}")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    # before the test's fixtures (a module-scoped one may run an engine): wait until the
+    # kernel group the test's module needs is compiled (tests/warm_up.py)
+    warm_up.wait_for(warm_up.group_of(item.path.name))
+
+
 @pytest.fixture
 def attrs(monkeypatch):
     """``attrs(event, terminal=..., direction=...)`` sets the attributes that solve_ivp reads
@@ -125,3 +162,6 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.path.name in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)
+    # the modules that need no package kernel first, then by the kernel group they wait for
+    # (a stable sort: the order within a module stays)
+    items.sort(key=lambda item: warm_up.rank(item.path.name))
