@@ -649,9 +649,9 @@ def velocity_field(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=N
     """The rough-wall velocity field w(x, y) on a grid (the three zones of Sect. 4.2).
 
     Iso-velocity lines are traced at ``n_lines`` depths of the matching zone (and the
-    self-similar Bagnold lines above), then ``w`` is interpolated linearly between them
-    (``scipy.interpolate.griddata``).  Below the line from ``(0, h_max)`` (the dead zone)
-    ``w = 0``.
+    self-similar Bagnold lines above), then ``w`` is interpolated linearly between them, on
+    their Delaunay triangulation (``matplotlib.tri``; points outside its hull take the
+    nearest traced value).  Below the line from ``(0, h_max)`` (the dead zone) ``w = 0``.
 
     Returns
     -------
@@ -661,6 +661,7 @@ def velocity_field(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=N
         1 matching, 2 dead; the boundaries ``bagnold_line`` and ``hmax_line`` as (x, y) arrays
         [m]; and the :class:`ChannelResult` ``result``.
     """
+    from matplotlib.tri import LinearTriInterpolator, Triangulation
     from scipy.interpolate import griddata
 
     from .physics import matching as mz
@@ -713,7 +714,12 @@ def velocity_field(theta_deg, *, half_width=0.05, diameter=0.5e-3, g=9.81, law=N
     x = np.linspace(0.0, a, nx)
     y = np.linspace(0.0, 1.1 * r.h_max, ny)
     X, Y = np.meshgrid(x, y)
-    W = griddata(P_all, V_all, (X, Y), method="linear")
+    # not griddata(method="linear"): its barycentric transforms go through LAPACK one
+    # triangle at a time, which OpenBLAS threads at a cost of 0.1 s quiet but 55 s on a
+    # loaded 2-core machine (measured, ~18 000 points); matplotlib's interpolator forms the
+    # same planes without BLAS (the same values here to 3e-17)
+    tri = Triangulation(P_all[:, 0], P_all[:, 1])
+    W = np.ma.filled(LinearTriInterpolator(tri, V_all)(X, Y), np.nan)
     # zones from the boundary lines (depth of the line at each x; beyond its end: the wall)
     def depth_of(line, xq):
         lx, ly = line

@@ -109,7 +109,7 @@ def _run_group(name, tmp):
     elif name == "rough":  # the Coulomb wall runs the same kernels
         api.solve_channel(22.6)
         api.solve_channel(22.6, wall="coulomb", mu_w=0.3)
-        api.velocity_field(22.6)
+        api.velocity_field(22.6, nx=5, ny=5, n_lines=3)  # the same kernels, little work
     elif name == "deadzone":
         api.solve_deadzone(1.09)  # the CLI default
         api.characteristic_curve(1.09)
