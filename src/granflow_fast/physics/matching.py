@@ -39,9 +39,12 @@ The profiles are the march's accepted steps and their dense output.
 A Coulomb wall with ``μs < μ_w < μ(I -> ∞)``: along the march the lines' wall ends switch
 from ``α_w < π/2`` to the tangency, where ``μ(I) = μ_w`` at the end; ``Y_w`` has a kink
 there, after a square-root-like rise (docs/paper-notes.md §10).  The switch is a terminal
-event of the march (part A or B), the march is rerun from the last step before it to just
-past it (no step straddles it) and ``Y_w`` restarts from that line's own ``η_t``; the
-profile rows before it take their wall depths from shootings (see ``_at_switch``).
+event of the march (part A or B; the event function, ``μ(I) - μ_w`` at the tangency the
+line would reach past its end, is linear on both sides of the switch, see
+``_wall_end_mu``), the march is rerun from the last step before it to just past it (no step
+straddles it) and ``Y_w`` restarts from that line's own ``η_t``; the profile rows before it
+take their wall depths from shootings (at the step ends the march's own, see
+``_at_switch``).
 """
 
 from __future__ import annotations
@@ -168,7 +171,8 @@ C_NFEV = 2      # right-hand-side evaluations of the traces
 C_FALLBACK = 3  # shootings that needed the bracketing fallback
 C_STATUS = 4    # status of the last failed shooting
 C_SINGLE = 5    # shootings settled by one trace
-N_COUNTERS = 6
+C_ENDS = 6      # rows of the march's wall-end log (see _log_end), not a cost
+N_COUNTERS = 7
 # Columns of the profile samples: z = ln(h/a), v, W, Y_w = y_t/a.
 P_Z = 0
 P_V = 1
@@ -195,6 +199,13 @@ N_SCALARS = 12
 STOP_PSI = 0
 STOP_WALL = 1
 N_STOPS = 2
+# Columns of the march's log of its shootings' wall ends before a Coulomb wall's switch
+# point (``ends``, END_LOG rows at most): z, v and Y_w = e^z η_t.
+E_Z = 0
+E_V = 1
+E_YW = 2
+N_END_COLS = 3
+END_LOG = 2048
 # Events of part A.
 EV_PSI = 0
 EV_WALL = 1
@@ -524,8 +535,18 @@ def make_matching(K, T=None):
         dd = -(1.0 + res[R_GV] * k) / gd
         return math.exp(z) * (res[R_ETA] + res[R_ETA_D] * dd + res[R_ETA_V] * k)
 
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _log_end(z, v, res, ends, counters):
+        # the wall depth e^z η_t of the march's shooting at (z, v), for _at_switch
+        n = counters[C_ENDS]
+        if n < ends.shape[0]:
+            ends[n, E_Z] = z
+            ends[n, E_V] = v
+            ends[n, E_YW] = math.exp(z) * res[R_ETA]
+            counters[C_ENDS] = n + 1
+
     @njit(cache=False, error_model="numpy")
-    def rhs_a(z, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+    def rhs_a(z, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops, ends):
         # part A: state (ψ = ln v, W, Q, Y_w) in z (Eq. 30: dψ/d ln h = B - 1/2 = β/v - 1/2).
         # In ψ rather than v the decay of v over several decades near μ2 is nearly linear.
         v = math.exp(y[0])
@@ -536,6 +557,8 @@ def make_matching(K, T=None):
                 dydt[i] = math.nan
             return
         k = beta_star(v, tan_theta, p) - res[R_DELTA] - 0.5 * v
+        if stops[STOP_WALL] != 0.0:
+            _log_end(z, v, res, ends, counters)
         e = math.exp(1.5 * z)
         dydt[0] = k / v
         dydt[1] = e * v
@@ -543,25 +566,59 @@ def make_matching(K, T=None):
         dydt[3] = _wall_rate(z, k, res)
 
     @njit(cache=False, error_model="numpy")
-    def ev_switch(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+    def ev_switch(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops, ends):
         return y[0] - stops[STOP_PSI]
 
     @njit(cache=False, error_model="numpy", inline="always")
+    def _tangency_beyond(v, delta, eta, S, tan_theta, p):
+        # The tangency η0 (f = 0) the line (v, δ) would reach past its end η_t at a Coulomb
+        # wall, where f/η = S = μ cos α_w > 0: from f/η ≈ a (η - η0), a = ∂(f/η)/∂η at η_t
+        # (f/η = c0/η + tanθ + 2β √η Jn(I), I = I_ref v/√η, Eq. 26), η0 ≈ η_t - S/a, to
+        # O((η_t - η0)²).  NaN where a <= 0 (no tangency ahead to extrapolate to).
+        I_ref = K.I_ref(p)
+        c0 = 2.0 * K.Jn_I(I_ref * v, p) * delta
+        beta = beta_star(v, tan_theta, p) - delta
+        se = math.sqrt(eta)
+        I = I_ref * v / se
+        jn, djn = K.Jn_dJn_I(I, p)
+        a = -c0 / (eta * eta) + beta / se * (jn - I * djn)
+        return eta - S / a if a > 0.0 else math.nan
+
+    @njit(cache=False, error_model="numpy", inline="always")
     def _wall_end_mu(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg):
-        # μ(I) - μ_w at the wall end of the line (v, z): > 0 where it ends at α_w < π/2,
-        # <= 0 where it ends tangent (paper-notes §10); NaN if the shooting fails
+        # The switch point's event function: μ(I) - μ_w at the tangency η0 of the line
+        # (v, z), > 0 where it ends at α_w < π/2, <= 0 where it ends tangent (η0 = η_t);
+        # NaN if the shooting fails.  Where it ends at α_w < π/2 (η0 < η_t < η*, μ(I(η*)) =
+        # μ_w), η0 is extrapolated from the end (_tangency_beyond): μ(I(η_t)) - μ_w itself
+        # falls like ε² = (η0 - η*)² there (paper-notes §10), so that Brent's method
+        # converged only linearly (20-100 more shootings a switch); μ(I(η0)) - μ_w is linear in
+        # ε on both sides, with the same sign as μ(I(η_t)) - μ_w: the same root
         if not (model[M_N] > 0.0 and z == model[M_Z] and v == model[M_V]):
             # (at a step's end the last stage's root is reused: no shooting)
             st = shoot(v, z, tan_theta, p, rtol, tw, out, res, model, counters, cfg)
             if st != ch.OK:
                 return math.nan
         eta = res[R_ETA]
+        mu_w = cfg[G_MU_W]
+        mu_top = K.mu_surface(p)
+        # the surface line: I -> inf at its end, μ -> μ(I -> ∞) > μ_w (1.0 for an unbounded μ)
+        top = mu_top - mu_w if mu_top < math.inf else 1.0
         if not eta > 0.0:
-            return 1.0  # the surface line: I -> inf at its end, μ -> μ(I -> ∞) > μ_w
-        return K.mu_I(K.I_ref(p) * v / math.sqrt(eta), p) - cfg[G_MU_W]
+            return top
+        I_ref = K.I_ref(p)
+        mu_t = K.mu_I(I_ref * v / math.sqrt(eta), p)
+        if not mu_t > mu_w:
+            return mu_t - mu_w
+        eta0 = _tangency_beyond(v, res[R_DELTA], eta,
+                                math.sqrt(mu_t * mu_t - mu_w * mu_w), tan_theta, p)
+        if not eta0 == eta0:
+            return mu_t - mu_w
+        if not eta0 > 0.0:
+            return top  # the tangency would lie above the surface: I -> inf
+        return K.mu_I(I_ref * v / math.sqrt(eta0), p) - mu_w
 
     @njit(cache=False, error_model="numpy")
-    def ev_wall(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+    def ev_wall(z, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops, ends):
         # the switch point of the lines' wall ends (μ(I) = μ_w there), if armed
         if stops[STOP_WALL] == 0.0:
             return 1.0
@@ -571,7 +628,7 @@ def make_matching(K, T=None):
     part_a = make_solver(rhs_a, events=(ev_switch, ev_wall), inplace=True)
 
     @njit(cache=False, error_model="numpy")
-    def rhs_b(s, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+    def rhs_b(s, y, dydt, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops, ends):
         # part B: state (z, W, Q, Y_w) in s = sqrt(v), down to s = 0.  The right-hand side
         # of the march has a v³ ln v term (from Jn at small I, rheology.jop_Gn): smooth in s
         v = s * s
@@ -583,6 +640,8 @@ def make_matching(K, T=None):
             for i in range(4):
                 dydt[i] = math.nan
             return
+        if stops[STOP_WALL] != 0.0:
+            _log_end(z, v, res, ends, counters)
         e = math.exp(1.5 * z)
         c = 2.0 * s / k  # dz/ds
         dydt[0] = c
@@ -591,7 +650,7 @@ def make_matching(K, T=None):
         dydt[3] = _wall_rate(z, k, res) * c
 
     @njit(cache=False, error_model="numpy")
-    def ev_wall_b(s, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops):
+    def ev_wall_b(s, y, tan_theta, p, rtol, tw, out, res, model, counters, cfg, stops, ends):
         # ev_wall in part B (s = sqrt(v), z = y[0])
         if stops[STOP_WALL] == 0.0:
             return 1.0
@@ -636,15 +695,26 @@ def make_matching(K, T=None):
                    counters, cfg)
         return math.exp(prof[i, P_Z]) * res[R_ETA] if st == ch.OK else math.nan
 
+    @njit(cache=False, error_model="numpy", inline="always")
+    def _logged_depth(prof, i, ends, counters):
+        # the wall depth of profile row i from the march's own shooting there (a step end:
+        # the last stage of a Dormand-Prince step is its end), NaN if not in the log
+        for k in range(counters[C_ENDS] - 1, -1, -1):
+            if ends[k, E_Z] == prof[i, P_Z] and ends[k, E_V] == prof[i, P_V]:
+                return ends[k, E_YW]
+        return math.nan
+
     @njit(cache=False, error_model="numpy")
-    def _at_switch(z, prof, m, dense, tan_theta, p, rtol, tw, out, res, model, counters, cfg):
+    def _at_switch(z, prof, m, dense, tan_theta, p, rtol, tw, out, res, model, counters, cfg,
+                   ends):
         # At the switch point of the lines' wall ends (``res``: its root, row m of the
         # profile).  Before it, on the lines that end at α_w < π/2, η_t(z) rises like a
         # square root towards the switch (paper-notes §10), which the march's steps (chosen
         # for ψ, W, Q) do not resolve: Y_w integrated there is off by up to ~1e-2.  So the
         # profile rows before it are corrected from shootings, backwards step by step
         # (PROFILE_SUB rows a step; each shooting starts from its neighbour's predictor,
-        # and the predictor is restored after): each step end is shot; where the
+        # and the predictor is restored after): each step end takes the march's own
+        # shooting there (from the log ``ends``, see _log_end; shot if absent); where the
         # correction (shot - integrated) changes by at most WALL_BLEND rtol Y_w over the
         # step, the step's inner rows take the linear blend of its ends' corrections,
         # otherwise their own shootings.  The march goes on from the switch point's own
@@ -663,8 +733,10 @@ def make_matching(K, T=None):
             i_lo = max(i_hi - PROFILE_SUB, 0)
             c_lo = 0.0
             if i_lo > 0:
-                y_lo = _row_depth(prof, i_lo, tan_theta, p, rtol, tw, out, res, model,
-                                  counters, cfg)
+                y_lo = _logged_depth(prof, i_lo, ends, counters)
+                if not y_lo == y_lo:
+                    y_lo = _row_depth(prof, i_lo, tan_theta, p, rtol, tw, out, res, model,
+                                      counters, cfg)
                 c_lo = y_lo - prof[i_lo, P_YW]
                 prof[i_lo, P_YW] = y_lo
             if abs(c_hi - c_lo) <= tol:
@@ -788,7 +860,8 @@ def make_matching(K, T=None):
         max_steps = int(cfg[G_OUTER_MAX_STEPS])
         ws_a = part_a.workspace(4, 2, 1)
         ws_b = part_b.workspace(4, 1, 1)
-        args = (tan_theta, p, rtol_in, tw, out, res, model, counters, cfg, stops)
+        ends = np.empty((END_LOG if switches else 0, N_END_COLS))
+        args = (tan_theta, p, rtol_in, tw, out, res, model, counters, cfg, stops, ends)
         tmp = np.empty(4)
         # the probe of the first step must not move the predictor off the start point
         model_0 = model.copy()
@@ -835,7 +908,7 @@ def make_matching(K, T=None):
                 # at the switch point (res: its root): on into the tangent lines
                 z_stop = z_span
                 y[3] = _at_switch(z, prof, m, dense, tan_theta, p, rtol_in, tw, out, res,
-                                  model, counters, cfg)
+                                  model, counters, cfg, ends)
                 continue
             if sa == 0:
                 # ln(h/h_B) = Z_SPAN reached with v > 0: no finite h_max (a weak wall)
@@ -893,7 +966,7 @@ def make_matching(K, T=None):
             else:
                 s_stop = 0.0
                 yb[3] = _at_switch(yb[0], prof, m, dense, tan_theta, p, rtol_in, tw, out,
-                                   res, model, counters, cfg)
+                                   res, model, counters, cfg, ends)
                 hb = ws_b.info_f[1]
         if sb != 0:
             st = OUTER_FAILED if counters[C_STATUS] == 0 else counters[C_STATUS]
