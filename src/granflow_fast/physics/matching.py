@@ -199,12 +199,12 @@ N_SCALARS = 12
 STOP_PSI = 0
 STOP_WALL = 1
 N_STOPS = 2
-# Columns of the march's log of its shootings' wall ends before a Coulomb wall's switch
-# point (``ends``, END_LOG rows at most): z, v and Y_w = e^z η_t.
+# Columns of the march's log of its shootings before a Coulomb wall's switch point
+# (``ends``, END_LOG rows at most): z, v and the root (the ``res`` slots from E_RES on).
 E_Z = 0
 E_V = 1
-E_YW = 2
-N_END_COLS = 3
+E_RES = 2
+N_END_COLS = E_RES + N_RES
 END_LOG = 2048
 # Events of part A.
 EV_PSI = 0
@@ -537,12 +537,13 @@ def make_matching(K, T=None):
 
     @njit(cache=False, error_model="numpy", inline="always")
     def _log_end(z, v, res, ends, counters):
-        # the wall depth e^z η_t of the march's shooting at (z, v), for _at_switch
+        # the root of the march's shooting at (z, v), for _at_switch
         n = counters[C_ENDS]
         if n < ends.shape[0]:
             ends[n, E_Z] = z
             ends[n, E_V] = v
-            ends[n, E_YW] = math.exp(z) * res[R_ETA]
+            for i in range(N_RES):
+                ends[n, E_RES + i] = res[i]
             counters[C_ENDS] = n + 1
 
     @njit(cache=False, error_model="numpy")
@@ -696,13 +697,13 @@ def make_matching(K, T=None):
         return math.exp(prof[i, P_Z]) * res[R_ETA] if st == ch.OK else math.nan
 
     @njit(cache=False, error_model="numpy", inline="always")
-    def _logged_depth(prof, i, ends, counters):
-        # the wall depth of profile row i from the march's own shooting there (a step end:
-        # the last stage of a Dormand-Prince step is its end), NaN if not in the log
+    def _logged_row(prof, i, ends, counters):
+        # the log's row of the march's own shooting at profile row i (a step end: the last
+        # stage of a Dormand-Prince step is its end), -1 if not in the log
         for k in range(counters[C_ENDS] - 1, -1, -1):
             if ends[k, E_Z] == prof[i, P_Z] and ends[k, E_V] == prof[i, P_V]:
-                return ends[k, E_YW]
-        return math.nan
+                return k
+        return -1
 
     @njit(cache=False, error_model="numpy")
     def _at_switch(z, prof, m, dense, tan_theta, p, rtol, tw, out, res, model, counters, cfg,
@@ -714,7 +715,8 @@ def make_matching(K, T=None):
         # profile rows before it are corrected from shootings, backwards step by step
         # (PROFILE_SUB rows a step; each shooting starts from its neighbour's predictor,
         # and the predictor is restored after): each step end takes the march's own
-        # shooting there (from the log ``ends``, see _log_end; shot if absent); where the
+        # shooting there (from the log ``ends``, see _log_end; shot if absent), which
+        # also seeds the predictor of the step's inner rows if they are shot; where the
         # correction (shot - integrated) changes by at most WALL_BLEND rtol Y_w over the
         # step, the step's inner rows take the linear blend of its ends' corrections,
         # otherwise their own shootings.  The march goes on from the switch point's own
@@ -728,13 +730,17 @@ def make_matching(K, T=None):
         c_hi = y_sw - prof[m, P_YW]
         prof[m, P_YW] = y_sw
         i_hi = m
+        k_hi = -1  # the switch point's root is the predictor's already
         while i_hi > 0:
             # row 0 is exact: the start's line (0 at h_B in start regime (a))
             i_lo = max(i_hi - PROFILE_SUB, 0)
             c_lo = 0.0
+            k_lo = -1
             if i_lo > 0:
-                y_lo = _logged_depth(prof, i_lo, ends, counters)
-                if not y_lo == y_lo:
+                k_lo = _logged_row(prof, i_lo, ends, counters)
+                if k_lo >= 0:
+                    y_lo = math.exp(prof[i_lo, P_Z]) * ends[k_lo, E_RES + R_ETA]
+                else:
                     y_lo = _row_depth(prof, i_lo, tan_theta, p, rtol, tw, out, res, model,
                                       counters, cfg)
                 c_lo = y_lo - prof[i_lo, P_YW]
@@ -744,6 +750,11 @@ def make_matching(K, T=None):
                     w = (i - i_lo) / (i_hi - i_lo)
                     prof[i, P_YW] += c_lo + w * (c_hi - c_lo)
             else:
+                if k_hi >= 0:
+                    # the predictor from the march's root at the step's end
+                    for i in range(N_RES):
+                        res[i] = ends[k_hi, E_RES + i]
+                    _remember(prof[i_hi, P_Z], prof[i_hi, P_V], res[R_DELTA], res, model)
                 for i in range(i_hi - 1, i_lo, -1):
                     prof[i, P_YW] = _row_depth(prof, i, tan_theta, p, rtol, tw, out, res,
                                                model, counters, cfg)
@@ -751,6 +762,7 @@ def make_matching(K, T=None):
                 y_sw = math.nan
                 break
             i_hi = i_lo
+            k_hi = k_lo
             c_hi = c_lo
         for i in range(N_MODEL):
             model[i] = model_0[i]
