@@ -62,6 +62,18 @@ def test_h_max_decreases_with_wall_friction(walls, rough):
     assert all(a > b for a, b in zip(w, w[1:])), w
 
 
+def test_switch_of_the_wall_ends_costs_little_more_than_the_rough_wall(walls, rough):
+    # A cost guard (counts, not times): with μs < μ_w < μ2 the march locates the switch of
+    # the lines' wall ends to the tangency (an event linear on both sides of it), reruns a
+    # step to it and corrects the profile rows before it from shootings (paper-notes §10).
+    # Measured at 22.6°: 1.24x (0.5) and 1.16x (0.4) the rough wall's traces, 1.21x and
+    # 1.01x its evaluations; with the event μ(I(η_t)) - μ_w, quadratic on one side of the
+    # switch, and every step end shot again: 1.59x and 1.50x the traces.
+    for m in (0.4, 0.5):
+        assert walls[m].n_traces <= 1.3 * rough.n_traces, m
+        assert walls[m].nfev <= 1.3 * rough.nfev, m
+
+
 def test_bagnold_zone_does_not_depend_on_the_wall(walls, rough):
     for r in walls.values():
         assert r.h_bagnold == rough.h_bagnold and r.H_star == rough.H_star
