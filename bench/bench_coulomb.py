@@ -9,12 +9,15 @@ reported beside the times: the ratio of the times follows the ratio of the trace
 Also the inverse solve ``solve_for_flux(Q)`` at the Q of a forward rough solve (its number of
 forward solves and its time).
 
-Run: ``PYTHONPATH=src python bench/bench_coulomb.py``.  Writes ``bench/results/coulomb.md``
-and ``coulomb.json``.
+Run: ``PYTHONPATH=src python bench/bench_coulomb.py [--repeats N]`` (default
+``_common.REPEATS``; the calls take 13-30 ms, so the minima of 5 repeats move by about 10 %
+between runs, and a ratio near 1.2 needs more).  Writes ``bench/results/coulomb.md`` and
+``coulomb.json``.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 
 import _common as C
@@ -26,14 +29,14 @@ MU_W = (0.5, 0.4, 0.3, 0.2)
 TARGET = 1.2
 
 
-def main():
+def main(repeats=C.REPEATS):
     info = C.machine_info()
     rows, raw = [], []
     for theta in THETAS:
         fns = [lambda: gf.solve_channel(theta)]
         fns += [lambda m=m: gf.solve_channel(theta, wall="coulomb", mu_w=m) for m in MU_W]
         results = [fn() for fn in fns]
-        times = C.timeit_group(fns)
+        times = C.timeit_group(fns, repeats=repeats)
         t_rough = times[0][0]
         for (label, r), t in zip([("rough", results[0])]
                                  + [(f"coulomb {m:g}", x) for m, x in zip(MU_W, results[1:])],
@@ -71,8 +74,8 @@ def main():
     md = "\n\n".join([
         "# Coulomb side walls against the rough wall (`bench/bench_coulomb.py`)",
         C.machine_md(info),
-        "Default calls (profiles on, default rtol), minimum and median over interleaved "
-        f"repeats.  Target (issue 14): a Coulomb solve at most {TARGET}x a rough one at the "
+        f"Default calls (profiles on, default rtol), minimum and median over {repeats} "
+        f"interleaved repeats.  Target (issue 14): a Coulomb solve at most {TARGET}x a rough one at the "
         "same slope.",
         C.md_table(["θ°", "wall", "status", "h_max/a", "t_min", "t_median", "÷ rough",
                     "traces", "nfev", "target"], rows),
@@ -88,4 +91,6 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=C.REPEATS)
+    main(ap.parse_args().repeats)
