@@ -1,8 +1,8 @@
 """The package's kernels compiled in a background process while the first tests run.
 
 Most of a cold run of the suite is numba compiling: the package's kernel groups
-(``granflow_fast.compilation.GROUPS``, about 6 min on one core of this 2-core machine, the
-rough-wall engine 4 min of it) and the test modules' own functions.  Without this, the
+(``granflow_fast.compilation.GROUPS``, about 7 min on one core of this 2-core machine, the
+rough-wall engine 5-6 min of it) and the test modules' own functions.  Without this, the
 first test that needs an engine compiles it, and with ``pytest -n 2`` both workers may
 compile the same engine at once (measured: 412 s and 375 s side by side, one
 compilation wasted).

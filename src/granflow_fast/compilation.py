@@ -23,10 +23,11 @@ import tempfile
 import time
 
 #: Kernel groups of :func:`compile_groups`: name -> (what it serves, cold compile time [s]
-#: on 2 cores at load ~2, with the groups before it compiled; bench/results/compile*.md).
+#: on 2 cores at load ~2, with the groups before it compiled; bench/results/compile*.md;
+#: rough: `granflow solve` from an empty cache took 387 s in all at 124428d, quiet).
 GROUPS = {
     "no-slip": ("solve --wall no-slip, the flow net; the Bagnold zone of every wall", 60.0),
-    "rough": ("solve (rough and Coulomb walls), --flux, the velocity field", 200.0),
+    "rough": ("solve (rough and Coulomb walls), --flux, the velocity field", 320.0),
     "deadzone": ("deadzone, characteristic curves (Sect. 3)", 15.0),
     "phase": ("phase, phase diagrams (Fig. 4)", 20.0),
     "maps": ("phase --theta-range / --matching maps", 30.0),
