@@ -114,7 +114,6 @@ class WarmUp:
                                      stdout=self.log, stderr=subprocess.STDOUT)
         (self.dir / "pid").write_text(str(self.proc.pid))
         os.environ[ENV_DIR] = str(self.dir)
-        self.t0 = time.perf_counter()
 
     def stop(self):
         """Ends the process if it still runs (an interrupted session)."""

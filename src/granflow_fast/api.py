@@ -463,8 +463,7 @@ def _rough_kernel(law, K, builtin):
 
     if builtin:
         return mz.builtin_solve_rough
-    if getattr(law, "matching", None) is None:
-        _check_matching_law(law)
+    if getattr(law, "matching", None) is None:  # (d2mu_dI2 checked in solve_channel)
         law.matching = mz.make_matching(K)
     return law.matching.solve_rough
 
